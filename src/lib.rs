@@ -1,0 +1,2 @@
+//! vesipair: boundary-integral simulation of two lipid vesicles in shear flow.
+pub mod mesh;
