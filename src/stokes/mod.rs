@@ -1,0 +1,381 @@
+//! The Stokes single-layer operator on one or more membranes in free space.
+//!
+//! For nodal forces `F_j` (κ/a; the force density is `f_j = F_j / A_j` with `A_j` the
+//! dual area) the velocity at vertex `i` is
+//!
+//! ```text
+//! u_i = Σ_{j≠i} G(x_i − x_j) F_j  +  Σ_v B_iv F_v  −  (f_i·n_i) S_h[n]_i,
+//! G(r) = (1/8πη)(I/|r| + r rᵀ/|r|³)
+//! ```
+//!
+//! The first term is the vertex (trapezoid-like) rule, evaluated by the direct kernel of
+//! [`kernel`]. `B` holds sparse 3×3 corrections: on the triangles around the target the
+//! point rule is replaced by a Duffy-transformed Gauss rule on the linearly interpolated
+//! density (the 1/r singularity is integrated exactly); for sources on *another* membrane
+//! closer than `near_field_edges` mean edge lengths, by an adaptively subdivided rule.
+//! The last term subtracts the singularity with `∫ G·n dA = 0` on the target's own closed
+//! surface: `S_h[n]_i` is the discrete operator applied to the normal field, which would
+//! vanish for exact quadrature. Velocities in κ/(η a²), η = 1.
+
+pub mod kernel;
+pub mod quadrature;
+
+use crate::geometry::{point_triangle_distance, Geometry};
+use crate::mesh::{Topology, Vec3};
+use kernel::{stokeslet_sum, Soa};
+use nalgebra::Matrix3;
+use quadrature::{duffy_rule, map_point, subdivided_rule, TrianglePoint};
+use rayon::prelude::*;
+
+/// The free-space Stokeslet tensor `G(r) = (1/8π)(I/|r| + r rᵀ/|r|³)` (η = 1).
+pub fn stokeslet(r: Vec3) -> Matrix3<f64> {
+    let d = r.norm();
+    let c = 1.0 / (8.0 * std::f64::consts::PI * d);
+    Matrix3::identity() * c + r * r.transpose() * (c / (d * d))
+}
+
+/// One membrane as the operator sees it.
+#[derive(Clone, Copy)]
+pub struct SurfaceRef<'a> {
+    pub topology: &'a Topology,
+    pub positions: &'a [Vec3],
+    pub geometry: &'a Geometry,
+}
+
+/// Quadrature settings of the single layer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuadratureOptions {
+    /// Gauss points per direction of the Duffy rule on the target's own triangles.
+    pub duffy_order: usize,
+    /// A source triangle on another membrane closer than this many mean edge lengths to
+    /// a target gets the subdivided rule (0 disables the near-singular treatment).
+    pub near_field_edges: f64,
+    /// Triangles of the target's own membrane closer than this many mean edge lengths
+    /// (beyond the target's own one-ring, which gets the Duffy rule) also get the
+    /// subdivided rule: the point rule's O(h) error comes mostly from them.
+    pub own_near_edges: f64,
+    /// Deepest subdivision of a near-singular triangle (4^level sub-triangles).
+    pub max_subdivision: u32,
+    /// Subtract `(f_i·n_i) S_h[n]_i` (the `∫ G·n = 0` identity).
+    pub subtract_normal: bool,
+}
+
+impl Default for QuadratureOptions {
+    fn default() -> Self {
+        Self { duffy_order: 4, near_field_edges: 3.0, own_near_edges: 2.0, max_subdivision: 5, subtract_normal: true }
+    }
+}
+
+type Blocks = Vec<Vec<(usize, Matrix3<f64>)>>;
+
+/// Matrix-free single-layer operator over all membranes of a scene (global vertex
+/// numbering: surface `s` occupies `offsets[s]..offsets[s + 1]`).
+pub struct SingleLayer {
+    offsets: Vec<usize>,
+    points: Soa,
+    normals: Vec<Vec3>,
+    areas: Vec<f64>,
+    /// Corrections whose sources are on the target's own surface (global indices).
+    own_blocks: Blocks,
+    /// Near-singular corrections from other surfaces (global indices).
+    cross_blocks: Blocks,
+    /// `S_h[n A]_i` over the own surface; zero if the subtraction is off.
+    normal_residual: Vec<Vec3>,
+    subtract: bool,
+    /// Number of (target, source triangle) pairs given the near-singular rule.
+    pub near_pairs: usize,
+}
+
+impl SingleLayer {
+    /// Builds the corrections for the current geometry (costs about one own-surface
+    /// kernel sum per membrane for `S_h[n]`).
+    pub fn new(surfaces: &[SurfaceRef], options: &QuadratureOptions) -> Self {
+        let mut offsets = vec![0];
+        for s in surfaces {
+            offsets.push(offsets.last().copied().unwrap_or(0) + s.positions.len());
+        }
+        let all_pos: Vec<Vec3> = surfaces.iter().flat_map(|s| s.positions.iter().copied()).collect();
+        let normals: Vec<Vec3> = surfaces.iter().flat_map(|s| s.geometry.vertex_normals.iter().copied()).collect();
+        let areas: Vec<f64> = surfaces.iter().flat_map(|s| s.geometry.vertex_areas.iter().copied()).collect();
+        let duffy = duffy_rule(options.duffy_order);
+        let rules: Vec<Vec<TrianglePoint>> = (0..=options.max_subdivision).map(subdivided_rule).collect();
+        let mut own_blocks: Blocks = Vec::with_capacity(all_pos.len());
+        for (s, surf) in surfaces.iter().enumerate() {
+            let off = offsets[s];
+            let reach = options.own_near_edges * surf.geometry.mean_edge;
+            let local: Blocks = (0..surf.positions.len())
+                .into_par_iter()
+                .map(|i| {
+                    let mut b = singular_blocks(surf, i, &duffy);
+                    if reach > 0.0 {
+                        merge_blocks(&mut b, own_near_blocks(surf, i, reach, &rules));
+                    }
+                    b.into_iter().map(|(v, m)| (v + off, m)).collect()
+                })
+                .collect();
+            own_blocks.extend(local);
+        }
+        let mut cross_blocks: Blocks = vec![Vec::new(); all_pos.len()];
+        let mut near_pairs = 0;
+        if options.near_field_edges > 0.0 && surfaces.len() > 1 {
+            for (s, surf) in surfaces.iter().enumerate() {
+                for (t, other) in surfaces.iter().enumerate() {
+                    if s == t {
+                        continue;
+                    }
+                    let reach = options.near_field_edges * other.geometry.mean_edge.max(surf.geometry.mean_edge);
+                    let results: Vec<(Vec<(usize, Matrix3<f64>)>, usize)> = (0..surf.positions.len())
+                        .into_par_iter()
+                        .map(|i| near_blocks(surf.positions[i], other, reach, &rules))
+                        .collect();
+                    for (i, (list, count)) in results.into_iter().enumerate() {
+                        near_pairs += count;
+                        cross_blocks[offsets[s] + i].extend(list.into_iter().map(|(v, m)| (v + offsets[t], m)));
+                    }
+                }
+            }
+        }
+        let mut op = Self {
+            offsets,
+            points: Soa::from_vec3(&all_pos),
+            normals,
+            areas,
+            own_blocks,
+            cross_blocks,
+            normal_residual: vec![Vec3::zeros(); all_pos.len()],
+            subtract: false,
+            near_pairs,
+        };
+        if options.subtract_normal {
+            let na: Vec<Vec3> = op.normals.iter().zip(&op.areas).map(|(n, a)| n * *a).collect();
+            let mut res = vec![Vec3::zeros(); na.len()];
+            for s in 0..surfaces.len() {
+                let r = op.offsets[s]..op.offsets[s + 1];
+                op.apply_own_uncorrected(s, &na[r.clone()], &mut res[r]);
+            }
+            op.normal_residual = res;
+            op.subtract = true;
+        }
+        op
+    }
+
+    /// Total number of vertices over all surfaces.
+    pub fn len(&self) -> usize {
+        self.areas.len()
+    }
+
+    /// True if there are no surfaces.
+    pub fn is_empty(&self) -> bool {
+        self.areas.is_empty()
+    }
+
+    /// Vertex range of surface `s` in the global numbering.
+    pub fn range(&self, s: usize) -> std::ops::Range<usize> {
+        self.offsets[s]..self.offsets[s + 1]
+    }
+
+    /// `S_h[n]` residual (velocity the discrete operator gives a unit normal force
+    /// density, which should be zero): a measure of quadrature error.
+    pub fn normal_residual(&self) -> &[Vec3] {
+        &self.normal_residual
+    }
+
+    /// Velocity `u = S_h F` at every vertex for global nodal forces `forces` (one full
+    /// kernel sum over all vertex pairs plus the sparse corrections).
+    pub fn apply(&self, forces: &[Vec3], out: &mut [Vec3]) {
+        assert_eq!(forces.len(), self.len());
+        let f = Soa::from_vec3(forces);
+        let mut u = Soa::zeros(self.len());
+        stokeslet_sum(&self.points, &self.points, &f, &mut u);
+        out.par_iter_mut().enumerate().for_each(|(i, o)| {
+            let mut v = u.get(i);
+            for (j, b) in self.own_blocks[i].iter().chain(&self.cross_blocks[i]) {
+                v += b * forces[*j];
+            }
+            *o = v;
+        });
+        self.subtract_normal(forces, out);
+    }
+
+    /// Velocity on surface `s` induced by forces on surface `s` only (local indices), with
+    /// all own-surface corrections: the self block of the operator.
+    pub fn apply_own(&self, s: usize, forces: &[Vec3], out: &mut [Vec3]) {
+        self.apply_own_uncorrected(s, forces, out);
+        if self.subtract {
+            let off = self.offsets[s];
+            for (i, o) in out.iter_mut().enumerate() {
+                let g = off + i;
+                *o -= self.normal_residual[g] * (forces[i].dot(&self.normals[g]) / self.areas[g]);
+            }
+        }
+    }
+
+    /// Self block applied to forces supported on a few vertices `support` (local index,
+    /// force), for every target of surface `s`: cost O(N · |support|).
+    pub fn apply_own_sparse(&self, s: usize, support: &[(usize, Vec3)], out: &mut [Vec3]) {
+        let off = self.offsets[s];
+        let n = self.offsets[s + 1] - off;
+        assert_eq!(out.len(), n);
+        let mut dense = vec![Vec3::zeros(); n];
+        for &(j, f) in support {
+            dense[j] += f;
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            let xi = self.points.get(off + i);
+            let mut v = Vec3::zeros();
+            for &(j, f) in support {
+                if j != i {
+                    v += stokeslet(xi - self.points.get(off + j)) * f;
+                }
+            }
+            for (j, b) in &self.own_blocks[off + i] {
+                v += b * dense[j - off];
+            }
+            if self.subtract {
+                let g = off + i;
+                v -= self.normal_residual[g] * (dense[i].dot(&self.normals[g]) / self.areas[g]);
+            }
+            *o = v;
+        }
+    }
+
+    fn apply_own_uncorrected(&self, s: usize, forces: &[Vec3], out: &mut [Vec3]) {
+        let r = self.range(s);
+        let p = Soa { x: self.points.x[r.clone()].to_vec(), y: self.points.y[r.clone()].to_vec(), z: self.points.z[r.clone()].to_vec() };
+        let f = Soa::from_vec3(forces);
+        let mut u = Soa::zeros(forces.len());
+        stokeslet_sum(&p, &p, &f, &mut u);
+        let off = r.start;
+        for (i, o) in out.iter_mut().enumerate() {
+            let mut v = u.get(i);
+            for (j, b) in &self.own_blocks[off + i] {
+                v += b * forces[j - off];
+            }
+            *o = v;
+        }
+    }
+
+    fn subtract_normal(&self, forces: &[Vec3], out: &mut [Vec3]) {
+        if !self.subtract {
+            return;
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            *o -= self.normal_residual[i] * (forces[i].dot(&self.normals[i]) / self.areas[i]);
+        }
+    }
+}
+
+/// Corrections for target `i` from its own triangles: Duffy rule on the linear density
+/// minus what the point rule assigns to those triangles. Keys are local vertex indices.
+fn singular_blocks(surf: &SurfaceRef, i: usize, duffy: &[TrianglePoint]) -> Vec<(usize, Matrix3<f64>)> {
+    let topo = surf.topology;
+    let pos = surf.positions;
+    let areas = &surf.geometry.vertex_areas;
+    let xi = pos[i];
+    let mut out: Vec<(usize, Matrix3<f64>)> = Vec::with_capacity(8);
+    let mut add = |v: usize, m: Matrix3<f64>| {
+        if let Some(e) = out.iter_mut().find(|e| e.0 == v) {
+            e.1 += m;
+        } else {
+            out.push((v, m));
+        }
+    };
+    for &f in topo.vertex_faces(i) {
+        let face = topo.faces[f];
+        let k = face.iter().position(|&v| v == i).unwrap_or(0);
+        let verts = [face[k], face[(k + 1) % 3], face[(k + 2) % 3]];
+        let x = verts.map(|v| pos[v]);
+        let af = surf.geometry.face_areas[f];
+        let mut w = [Matrix3::zeros(); 3];
+        for p in duffy {
+            let g = stokeslet(xi - map_point(p, &x)) * (af * p.weight);
+            for c in 0..3 {
+                w[c] += g * p.bary[c];
+            }
+        }
+        for c in 0..3 {
+            let v = verts[c];
+            let mut m = w[c];
+            if c != 0 {
+                m -= stokeslet(xi - pos[v]) * (af / 3.0);
+            }
+            add(v, m / areas[v]);
+        }
+    }
+    out
+}
+
+fn merge_blocks(into: &mut Vec<(usize, Matrix3<f64>)>, from: Vec<(usize, Matrix3<f64>)>) {
+    for (v, m) in from {
+        match into.iter_mut().find(|e| e.0 == v) {
+            Some(e) => e.1 += m,
+            None => into.push((v, m)),
+        }
+    }
+}
+
+/// Near-singular corrections for a target at `x` from the triangles of `other` closer
+/// than `reach`; returns local source indices and the number of triangles treated.
+fn near_blocks(x: Vec3, other: &SurfaceRef, reach: f64, rules: &[Vec<TrianglePoint>]) -> (Vec<(usize, Matrix3<f64>)>, usize) {
+    let g = other.geometry;
+    let mut out: Vec<(usize, Matrix3<f64>)> = Vec::new();
+    // cheap reject: bounding sphere of the other surface
+    let radius = other.positions.iter().map(|p| (p - g.centroid).norm()).fold(0.0, f64::max);
+    if (x - g.centroid).norm() > radius + reach {
+        return (out, 0);
+    }
+    let mut count = 0;
+    for f in 0..other.topology.n_faces() {
+        if face_block(x, other, f, reach, rules, &mut out) {
+            count += 1;
+        }
+    }
+    (out, count)
+}
+
+/// Own-surface near-singular corrections for vertex `i` from the triangles touching its
+/// one-ring neighbours but not `i` itself (its two-ring), when closer than `reach`.
+fn own_near_blocks(surf: &SurfaceRef, i: usize, reach: f64, rules: &[Vec<TrianglePoint>]) -> Vec<(usize, Matrix3<f64>)> {
+    let topo = surf.topology;
+    let mut faces: Vec<usize> = topo.neighbors(i).iter().flat_map(|&j| topo.vertex_faces(j).iter().copied()).filter(|&f| !topo.faces[f].contains(&i)).collect();
+    faces.sort_unstable();
+    faces.dedup();
+    let mut out = Vec::new();
+    for f in faces {
+        face_block(surf.positions[i], surf, f, reach, rules, &mut out);
+    }
+    out
+}
+
+/// Adds to `out` the subdivided-rule correction of triangle `f` of `surf` for a target at
+/// `x`, if the triangle is within `reach`; returns whether it was.
+fn face_block(x: Vec3, surf: &SurfaceRef, f: usize, reach: f64, rules: &[Vec<TrianglePoint>], out: &mut Vec<(usize, Matrix3<f64>)>) -> bool {
+    let face = surf.topology.faces[f];
+    let c = face.map(|v| surf.positions[v]);
+    let centroid = (c[0] + c[1] + c[2]) / 3.0;
+    let size = (c[0] - centroid).norm().max((c[1] - centroid).norm()).max((c[2] - centroid).norm());
+    if (x - centroid).norm() - size > reach {
+        return false;
+    }
+    let d = point_triangle_distance(x, c[0], c[1], c[2]);
+    if d > reach {
+        return false;
+    }
+    // sub-triangles of size ≲ d/2: level = ceil(log2(2·size/d))
+    let ratio = 2.0 * size / d.max(1e-12);
+    let level = (ratio.log2().ceil().max(0.0) as usize).min(rules.len() - 1);
+    let af = surf.geometry.face_areas[f];
+    let mut w = [Matrix3::zeros(); 3];
+    for p in &rules[level] {
+        let k = stokeslet(x - map_point(p, &c)) * (af * p.weight);
+        for v in 0..3 {
+            w[v] += k * p.bary[v];
+        }
+    }
+    let mut blocks = Vec::with_capacity(3);
+    for v in 0..3 {
+        blocks.push((face[v], (w[v] - stokeslet(x - c[v]) * (af / 3.0)) / surf.geometry.vertex_areas[face[v]]));
+    }
+    merge_blocks(out, blocks);
+    true
+}

@@ -1,0 +1,276 @@
+//! Membrane tension: the Lagrange multiplier field of local area conservation.
+//!
+//! One constraint per vertex: the dual-cell area rate under the full velocity,
+//! `(D u)_i = dA_i/dt`, must equal a target (zero, or the small area-drift relaxation
+//! rate). The tension ζ (κ/a²) acts through the consistent force `F = −Dᵀ ζ`, the
+//! gradient of `−Σ ζ_i A_i`. With `u = u₀ − S_h Dᵀ δ` the increment δ over the previous
+//! tension solves
+//!
+//! ```text
+//! M δ = D u₀ − target,      M = D S_h Dᵀ   (symmetric up to quadrature corrections)
+//! ```
+//!
+//! by right-preconditioned restarted GMRES, one single-layer application per iteration.
+//! The preconditioner is the exact LU factorisation of each membrane's self block of M,
+//! assembled in O(N²) and reused for many steps while shapes change slowly.
+
+use crate::geometry::Geometry;
+use crate::mesh::{Topology, Vec3};
+use crate::stokes::{SingleLayer, SurfaceRef};
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use rayon::prelude::*;
+
+/// Settings of the tension solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TensionOptions {
+    /// Stop when `‖M δ − b‖ ≤ tolerance · ‖b‖` (or `‖b‖` is below 1e-300).
+    pub tolerance: f64,
+    /// Total GMRES iterations allowed.
+    pub max_iterations: usize,
+    /// Krylov basis size before a restart.
+    pub restart: usize,
+    /// Fix each membrane's mean tension (drop its total-area constraint): needed for a
+    /// sphere, whose isotropic tension is undetermined.
+    pub pin_mean: bool,
+}
+
+impl Default for TensionOptions {
+    fn default() -> Self {
+        Self { tolerance: 1e-8, max_iterations: 100, restart: 30, pin_mean: false }
+    }
+}
+
+/// What one tension solve did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TensionStats {
+    /// GMRES iterations (= single-layer applications).
+    pub iterations: usize,
+    /// Final relative residual `‖M δ − b‖ / ‖b‖`.
+    pub residual: f64,
+}
+
+/// The tension solve failed.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+#[non_exhaustive]
+pub enum TensionError {
+    #[error("tension solve did not converge: relative residual {residual:.3e} after {iterations} iterations (tolerance {tolerance:.1e}); reduce the time step or raise solver.tension_max_iterations")]
+    NotConverged { iterations: usize, residual: f64, tolerance: f64 },
+    #[error("tension preconditioner is singular for membrane {membrane}")]
+    SingularPreconditioner { membrane: usize },
+}
+
+/// The membranes of a scene as the tension problem sees them.
+pub struct TensionProblem<'a> {
+    pub operator: &'a SingleLayer,
+    pub surfaces: &'a [SurfaceRef<'a>],
+}
+
+impl TensionProblem<'_> {
+    fn n(&self) -> usize {
+        self.operator.len()
+    }
+
+    /// `−Dᵀ ζ` for global ζ: the tension force at every vertex (κ/a).
+    pub fn tension_force(&self, zeta: &[f64], out: &mut [Vec3]) {
+        for (s, surf) in self.surfaces.iter().enumerate() {
+            let r = self.operator.range(s);
+            surf.geometry.area_rates_transpose(surf.topology, &zeta[r.clone()], &mut out[r.clone()]);
+            out[r].iter_mut().for_each(|f| *f = -*f);
+        }
+    }
+
+    /// `D u` for global velocities: every dual-cell area rate.
+    pub fn area_rates(&self, u: &[Vec3], out: &mut [f64]) {
+        for (s, surf) in self.surfaces.iter().enumerate() {
+            let r = self.operator.range(s);
+            surf.geometry.area_rates(surf.topology, &u[r.clone()], &mut out[r]);
+        }
+    }
+
+    /// `M ζ = D S_h Dᵀ ζ`, and the velocity `S_h Dᵀ ζ` it comes from.
+    fn apply(&self, zeta: &[f64], velocity: &mut [Vec3], out: &mut [f64]) {
+        let mut f = vec![Vec3::zeros(); self.n()];
+        self.tension_force(zeta, &mut f);
+        f.iter_mut().for_each(|x| *x = -*x);
+        self.operator.apply(&f, velocity);
+        self.area_rates(velocity, out);
+    }
+
+    fn project(&self, pin_mean: bool, v: &mut [f64]) {
+        if !pin_mean {
+            return;
+        }
+        for s in 0..self.surfaces.len() {
+            let r = self.operator.range(s);
+            let mean = v[r.clone()].iter().sum::<f64>() / r.len() as f64;
+            v[r].iter_mut().for_each(|x| *x -= mean);
+        }
+    }
+}
+
+/// Block-diagonal preconditioner: LU of each membrane's self block of M.
+pub struct Preconditioner {
+    blocks: Vec<faer::linalg::solvers::PartialPivLu<f64>>,
+    ranges: Vec<std::ops::Range<usize>>,
+}
+
+impl Preconditioner {
+    /// Assembles each self block column by column (`Dᵀ e_k` touches one ring, so a column
+    /// costs O(N)) and factorises it. With `pin_mean` a rank-one term `c·11ᵀ` makes the
+    /// block invertible on a sphere.
+    pub fn build(problem: &TensionProblem, pin_mean: bool) -> Result<Self, TensionError> {
+        let mut blocks = Vec::new();
+        let mut ranges = Vec::new();
+        for (s, surf) in problem.surfaces.iter().enumerate() {
+            let n = surf.positions.len();
+            let columns: Vec<Vec<f64>> = (0..n).into_par_iter().map(|k| self_block_column(problem.operator, s, surf, k)).collect();
+            let scale = columns.iter().enumerate().map(|(k, c)| c[k].abs()).fold(0.0, f64::max);
+            let shift = if pin_mean { scale / n as f64 } else { 0.0 };
+            let m = Mat::<f64>::from_fn(n, n, |i, j| columns[j][i] + shift);
+            let lu = m.partial_piv_lu();
+            let probe = lu.solve(Mat::<f64>::from_fn(n, 1, |_, _| 1.0));
+            if !(0..n).all(|i| probe[(i, 0)].is_finite()) {
+                return Err(TensionError::SingularPreconditioner { membrane: s });
+            }
+            blocks.push(lu);
+            ranges.push(problem.operator.range(s));
+        }
+        Ok(Self { blocks, ranges })
+    }
+
+    fn solve(&self, r: &[f64], out: &mut [f64]) {
+        for (lu, range) in self.blocks.iter().zip(&self.ranges) {
+            let n = range.len();
+            let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[range.start + i]);
+            let x = lu.solve(rhs);
+            for i in 0..n {
+                out[range.start + i] = x[(i, 0)];
+            }
+        }
+    }
+}
+
+/// Column `k` of membrane `s`'s self block of M.
+fn self_block_column(op: &SingleLayer, s: usize, surf: &SurfaceRef, k: usize) -> Vec<f64> {
+    let topo: &Topology = surf.topology;
+    let geom: &Geometry = surf.geometry;
+    let mut support: Vec<(usize, Vec3)> = Vec::with_capacity(8);
+    for &f in topo.vertex_faces(k) {
+        let face = topo.faces[f];
+        for c in 0..3 {
+            let g = geom.face_area_gradients[f][c] / 3.0;
+            match support.iter_mut().find(|e| e.0 == face[c]) {
+                Some(e) => e.1 += g,
+                None => support.push((face[c], g)),
+            }
+        }
+    }
+    let mut u = vec![Vec3::zeros(); surf.positions.len()];
+    op.apply_own_sparse(s, &support, &mut u);
+    let mut col = vec![0.0; u.len()];
+    geom.area_rates(topo, &u, &mut col);
+    col
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Solves `M δ = D u₀ − target` for the tension increment δ; returns δ, the velocity
+/// correction `S_h Dᵀ δ` (so that `u = u₀ − correction`) and the statistics.
+pub fn solve_increment(problem: &TensionProblem, precond: &Preconditioner, u0: &[Vec3], target: &[f64], options: &TensionOptions) -> Result<(Vec<f64>, Vec<Vec3>, TensionStats), TensionError> {
+    let n = problem.n();
+    let mut b = vec![0.0; n];
+    problem.area_rates(u0, &mut b);
+    b.iter_mut().zip(target).for_each(|(x, t)| *x -= t);
+    problem.project(options.pin_mean, &mut b);
+    let b_norm = dot(&b, &b).sqrt();
+    let mut delta = vec![0.0; n];
+    let mut correction = vec![Vec3::zeros(); n];
+    if b_norm < 1e-300 {
+        return Ok((delta, correction, TensionStats::default()));
+    }
+    let mut residual = b.clone();
+    let mut iterations = 0;
+    let mut rel = 1.0;
+    let m = options.restart.max(1);
+    while iterations < options.max_iterations {
+        let beta = dot(&residual, &residual).sqrt();
+        rel = beta / b_norm;
+        if rel <= options.tolerance {
+            break;
+        }
+        let mut basis: Vec<Vec<f64>> = vec![residual.iter().map(|x| x / beta).collect()];
+        let mut zs: Vec<Vec<f64>> = Vec::new();
+        let mut vels: Vec<Vec<Vec3>> = Vec::new();
+        let mut h = vec![vec![0.0; m]; m + 1];
+        let (mut cs, mut sn) = (vec![0.0; m], vec![0.0; m]);
+        let mut g = vec![0.0; m + 1];
+        g[0] = beta;
+        let mut k_used = 0;
+        for k in 0..m {
+            if iterations >= options.max_iterations {
+                break;
+            }
+            let mut z = vec![0.0; n];
+            precond.solve(&basis[k], &mut z);
+            problem.project(options.pin_mean, &mut z);
+            let mut vel = vec![Vec3::zeros(); n];
+            let mut w = vec![0.0; n];
+            problem.apply(&z, &mut vel, &mut w);
+            problem.project(options.pin_mean, &mut w);
+            iterations += 1;
+            for (j, v) in basis.iter().enumerate() {
+                let hij = dot(&w, v);
+                h[j][k] = hij;
+                w.iter_mut().zip(v).for_each(|(a, b)| *a -= hij * b);
+            }
+            let wn = dot(&w, &w).sqrt();
+            h[k + 1][k] = wn;
+            for j in 0..k {
+                let t = cs[j] * h[j][k] + sn[j] * h[j + 1][k];
+                h[j + 1][k] = -sn[j] * h[j][k] + cs[j] * h[j + 1][k];
+                h[j][k] = t;
+            }
+            let r = (h[k][k] * h[k][k] + h[k + 1][k] * h[k + 1][k]).sqrt();
+            cs[k] = h[k][k] / r;
+            sn[k] = h[k + 1][k] / r;
+            h[k][k] = r;
+            h[k + 1][k] = 0.0;
+            g[k + 1] = -sn[k] * g[k];
+            g[k] *= cs[k];
+            zs.push(z);
+            vels.push(vel);
+            k_used = k + 1;
+            rel = g[k + 1].abs() / b_norm;
+            if rel <= options.tolerance || wn < 1e-300 {
+                break;
+            }
+            basis.push(w.iter().map(|x| x / wn).collect());
+        }
+        // back substitution
+        let mut y = vec![0.0; k_used];
+        for i in (0..k_used).rev() {
+            let s: f64 = ((i + 1)..k_used).map(|j| h[i][j] * y[j]).sum();
+            y[i] = (g[i] - s) / h[i][i];
+        }
+        for (j, yj) in y.iter().enumerate() {
+            delta.iter_mut().zip(&zs[j]).for_each(|(d, z)| *d += yj * z);
+            correction.iter_mut().zip(&vels[j]).for_each(|(c, v)| *c += v * *yj);
+        }
+        // true residual b − M δ via the stored products
+        let mut md = vec![0.0; n];
+        problem.area_rates(&correction, &mut md);
+        problem.project(options.pin_mean, &mut md);
+        residual = b.iter().zip(&md).map(|(x, y)| x - y).collect();
+        rel = dot(&residual, &residual).sqrt() / b_norm;
+        if rel <= options.tolerance {
+            break;
+        }
+    }
+    if rel > options.tolerance {
+        return Err(TensionError::NotConverged { iterations, residual: rel, tolerance: options.tolerance });
+    }
+    Ok((delta, correction, TensionStats { iterations, residual: rel }))
+}
