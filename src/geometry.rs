@@ -196,7 +196,12 @@ impl CrossSection {
 }
 
 /// Slices the mesh by the plane `z = z_plane` (velocities optional, zeros if absent).
-pub fn cross_section(topology: &Topology, positions: &[Vec3], velocities: Option<&[Vec3]>, z_plane: f64) -> CrossSection {
+pub fn cross_section(
+    topology: &Topology,
+    positions: &[Vec3],
+    velocities: Option<&[Vec3]>,
+    z_plane: f64,
+) -> CrossSection {
     let mut cs = CrossSection::default();
     let vel = |i: usize| velocities.map_or(Vec3::zeros(), |u| u[i]);
     for face in &topology.faces {
@@ -216,8 +221,13 @@ pub fn cross_section(topology: &Topology, positions: &[Vec3], velocities: Option
             let (p, q) = (pts[0], pts[1]);
             cs.perimeter += (q.0 - p.0).norm();
             // orient by the face normal: the contour runs counter-clockwise seen from +z
-            let cross = (positions[face[1]] - positions[face[0]]).cross(&(positions[face[2]] - positions[face[0]]));
-            let (a, b) = if (q.0 - p.0).cross(&cross).z >= 0.0 { (p, q) } else { (q, p) };
+            let cross = (positions[face[1]] - positions[face[0]])
+                .cross(&(positions[face[2]] - positions[face[0]]));
+            let (a, b) = if (q.0 - p.0).cross(&cross).z >= 0.0 {
+                (p, q)
+            } else {
+                (q, p)
+            };
             // shoelace about the origin, oriented so that the enclosed area is positive
             cs.area += 0.5 * (b.0.x * a.0.y - a.0.x * b.0.y);
             cs.segments.push(([a.0, b.0], [a.1, b.1]));
@@ -301,7 +311,11 @@ mod tests {
         assert!((area_err + 0.0048).abs() < 3e-4);
         assert!((vol_err + 0.0086).abs() < 3e-4);
         assert!(g.centroid.norm() < 1e-14);
-        assert!((g.mean_edge - 0.151).abs() < 2e-3, "mean edge {}", g.mean_edge);
+        assert!(
+            (g.mean_edge - 0.151).abs() < 2e-3,
+            "mean edge {}",
+            g.mean_edge
+        );
         let dual: f64 = g.vertex_areas.iter().sum();
         assert!((dual - g.area).abs() < 1e-12);
     }
@@ -311,7 +325,15 @@ mod tests {
         let m = ellipsoid(2, [1.4, 1.0, 0.8]).unwrap();
         let t = &m.topology;
         let n = m.n_vertices();
-        let u: Vec<Vec3> = (0..n).map(|i| Vec3::new((i as f64 * 0.7).sin(), (i as f64 * 1.3).cos(), (i as f64 * 0.3).sin())).collect();
+        let u: Vec<Vec3> = (0..n)
+            .map(|i| {
+                Vec3::new(
+                    (i as f64 * 0.7).sin(),
+                    (i as f64 * 1.3).cos(),
+                    (i as f64 * 0.3).sin(),
+                )
+            })
+            .collect();
         let g = Geometry::new(t, &m.positions);
         let mut rates = vec![0.0; n];
         g.area_rates(t, &u, &mut rates);
@@ -321,7 +343,9 @@ mod tests {
             Geometry::new(t, &p).vertex_areas
         };
         let (ap, am) = (shifted(h), shifted(-h));
-        let err = (0..n).map(|i| ((ap[i] - am[i]) / (2.0 * h) - rates[i]).abs()).fold(0.0, f64::max);
+        let err = (0..n)
+            .map(|i| ((ap[i] - am[i]) / (2.0 * h) - rates[i]).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-7, "finite-difference mismatch {err}");
         let zeta: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos()).collect();
         let mut dt = vec![Vec3::zeros(); n];
@@ -337,7 +361,10 @@ mod tests {
         let cs = cross_section(&m.topology, &m.positions, None, 0.0);
         assert!((cs.radius() - 1.0).abs() < 2e-3, "R = {}", cs.radius());
         assert!((cs.reduced_area() - 1.0).abs() < 1e-3);
-        assert!((winding_number(&m.topology, &m.positions, Vec3::new(0.1, 0.2, 0.0)) - 1.0).abs() < 1e-9);
+        assert!(
+            (winding_number(&m.topology, &m.positions, Vec3::new(0.1, 0.2, 0.0)) - 1.0).abs()
+                < 1e-9
+        );
         assert!(winding_number(&m.topology, &m.positions, Vec3::new(2.0, 0.0, 0.0)).abs() < 1e-9);
     }
 
@@ -347,7 +374,11 @@ mod tests {
         let g = Geometry::new(&m.topology, &m.positions);
         let (psi, _) = inclination_and_moments(&g, &m.positions);
         assert!((psi - 0.3).abs() < 1e-3, "psi = {psi}");
-        assert!((g.reduced_volume() - 0.95).abs() < 3e-3, "nu = {}", g.reduced_volume());
+        assert!(
+            (g.reduced_volume() - 0.95).abs() < 3e-3,
+            "nu = {}",
+            g.reduced_volume()
+        );
     }
 
     #[test]
@@ -355,6 +386,9 @@ mod tests {
         let (a, b, c) = (Vec3::zeros(), Vec3::x(), Vec3::y());
         assert!((point_triangle_distance(Vec3::new(0.2, 0.2, 0.5), a, b, c) - 0.5).abs() < 1e-15);
         assert!((point_triangle_distance(Vec3::new(-1.0, 0.0, 0.0), a, b, c) - 1.0).abs() < 1e-15);
-        assert!((point_triangle_distance(Vec3::new(1.0, 1.0, 0.0), a, b, c) - 0.5f64.sqrt()).abs() < 1e-15);
+        assert!(
+            (point_triangle_distance(Vec3::new(1.0, 1.0, 0.0), a, b, c) - 0.5f64.sqrt()).abs()
+                < 1e-15
+        );
     }
 }

@@ -1,5 +1,25 @@
 //! vesipair: boundary-integral simulation of two lipid vesicles in shear flow.
+//!
+//! The model (physics.md of the project, after Gires et al., Phys. Fluids 26, 013304,
+//! 2014): creeping flow with equal inner and outer viscosities, so the velocity of every
+//! membrane point is the imposed shear plus the single-layer potential of the membrane
+//! forces; Helfrich bending; local area incompressibility through a tension field.
+//!
+//! Units: length `a` (volume-equivalent radius), viscosity `η`, bending rigidity `κ`,
+//! time `η a³/κ`; the capillary number `Ca = η γ̇ a³/κ` is the shear rate. The imposed
+//! flow is `v∞ = Ca · y e_x` (flow x, gradient y, vorticity z).
+//!
+//! Data flow: [`scene`] → [`run`] (parameters, initial shapes) → [`sim`] (time steps,
+//! observers) built on [`mesh`], [`geometry`], [`bending`], [`stokes`], [`tension`].
+// Index loops over the three corners of a triangle read better than iterator chains.
+#![allow(clippy::needless_range_loop)]
+
+pub mod bending;
+pub mod cache;
 pub mod geometry;
 pub mod mesh;
+pub mod run;
+pub mod scene;
+pub mod sim;
 pub mod stokes;
 pub mod tension;

@@ -46,7 +46,11 @@ pub enum MeshError {
     #[error("edge ({0}, {1}) is not shared by exactly two consistently oriented faces")]
     NotManifold(usize, usize),
     #[error("face {face} refers to vertex {vertex} but the mesh has {n_vertices} vertices")]
-    BadIndex { face: usize, vertex: usize, n_vertices: usize },
+    BadIndex {
+        face: usize,
+        vertex: usize,
+        n_vertices: usize,
+    },
 }
 
 impl Topology {
@@ -56,7 +60,11 @@ impl Topology {
         for (f, face) in faces.iter().enumerate() {
             for &v in face {
                 if v >= n_vertices {
-                    return Err(MeshError::BadIndex { face: f, vertex: v, n_vertices });
+                    return Err(MeshError::BadIndex {
+                        face: f,
+                        vertex: v,
+                        n_vertices,
+                    });
                 }
             }
         }
@@ -96,10 +104,13 @@ impl Topology {
             nb[e[1]].push(e[0]);
         }
         let (vertex_face_offsets, vertex_face_list) = csr(vf);
-        let (neighbor_offsets, neighbor_list) = csr(nb.into_iter().map(|mut v| {
-            v.sort_unstable();
-            v
-        }).collect());
+        let (neighbor_offsets, neighbor_list) = csr(nb
+            .into_iter()
+            .map(|mut v| {
+                v.sort_unstable();
+                v
+            })
+            .collect());
         Ok(Self {
             faces,
             n_vertices,
@@ -221,7 +232,10 @@ pub fn icosphere(level: u32) -> Result<Mesh, MeshError> {
     let n = pos.len();
     let mut topology = Topology::from_faces(faces, n)?;
     topology.level = Some(level);
-    Ok(Mesh { topology: Arc::new(topology), positions: pos })
+    Ok(Mesh {
+        topology: Arc::new(topology),
+        positions: pos,
+    })
 }
 
 /// Semi-axes `(long, short)` of the prolate spheroid with volume-equivalent radius
@@ -277,7 +291,12 @@ pub fn ellipsoid(level: u32, axes: [f64; 3]) -> Result<Mesh, MeshError> {
 
 /// Equal-volume prolate spheroid of reduced volume `nu` and volume-equivalent radius
 /// `radius`, long axis in the xy plane at angle `inclination` (radians) from x.
-pub fn prolate_vesicle(level: u32, nu: f64, radius: f64, inclination: f64) -> Result<Mesh, MeshError> {
+pub fn prolate_vesicle(
+    level: u32,
+    nu: f64,
+    radius: f64,
+    inclination: f64,
+) -> Result<Mesh, MeshError> {
     let (long, short) = prolate_semi_axes(nu, radius);
     let mut m = ellipsoid(level, [long, short, short])?;
     let (s, c) = inclination.sin_cos();
@@ -317,6 +336,9 @@ mod tests {
 
     #[test]
     fn rejects_out_of_range_level() {
-        assert_eq!(icosphere(9).unwrap_err(), MeshError::LevelOutOfRange { level: 9 });
+        assert_eq!(
+            icosphere(9).unwrap_err(),
+            MeshError::LevelOutOfRange { level: 9 }
+        );
     }
 }

@@ -37,7 +37,12 @@ pub struct TensionOptions {
 
 impl Default for TensionOptions {
     fn default() -> Self {
-        Self { tolerance: 1e-8, max_iterations: 100, restart: 30, pin_mean: false }
+        Self {
+            tolerance: 1e-8,
+            max_iterations: 100,
+            restart: 30,
+            pin_mean: false,
+        }
     }
 }
 
@@ -55,7 +60,11 @@ pub struct TensionStats {
 #[non_exhaustive]
 pub enum TensionError {
     #[error("tension solve did not converge: relative residual {residual:.3e} after {iterations} iterations (tolerance {tolerance:.1e}); reduce the time step or raise solver.tension_max_iterations")]
-    NotConverged { iterations: usize, residual: f64, tolerance: f64 },
+    NotConverged {
+        iterations: usize,
+        residual: f64,
+        tolerance: f64,
+    },
     #[error("tension preconditioner is singular for membrane {membrane}")]
     SingularPreconditioner { membrane: usize },
 }
@@ -75,7 +84,11 @@ impl TensionProblem<'_> {
     pub fn tension_force(&self, zeta: &[f64], out: &mut [Vec3]) {
         for (s, surf) in self.surfaces.iter().enumerate() {
             let r = self.operator.range(s);
-            surf.geometry.area_rates_transpose(surf.topology, &zeta[r.clone()], &mut out[r.clone()]);
+            surf.geometry.area_rates_transpose(
+                surf.topology,
+                &zeta[r.clone()],
+                &mut out[r.clone()],
+            );
             out[r].iter_mut().for_each(|f| *f = -*f);
         }
     }
@@ -84,7 +97,8 @@ impl TensionProblem<'_> {
     pub fn area_rates(&self, u: &[Vec3], out: &mut [f64]) {
         for (s, surf) in self.surfaces.iter().enumerate() {
             let r = self.operator.range(s);
-            surf.geometry.area_rates(surf.topology, &u[r.clone()], &mut out[r]);
+            surf.geometry
+                .area_rates(surf.topology, &u[r.clone()], &mut out[r]);
         }
     }
 
@@ -124,8 +138,15 @@ impl Preconditioner {
         let mut ranges = Vec::new();
         for (s, surf) in problem.surfaces.iter().enumerate() {
             let n = surf.positions.len();
-            let columns: Vec<Vec<f64>> = (0..n).into_par_iter().map(|k| self_block_column(problem.operator, s, surf, k)).collect();
-            let scale = columns.iter().enumerate().map(|(k, c)| c[k].abs()).fold(0.0, f64::max);
+            let columns: Vec<Vec<f64>> = (0..n)
+                .into_par_iter()
+                .map(|k| self_block_column(problem.operator, s, surf, k))
+                .collect();
+            let scale = columns
+                .iter()
+                .enumerate()
+                .map(|(k, c)| c[k].abs())
+                .fold(0.0, f64::max);
             let shift = if pin_mean { scale / n as f64 } else { 0.0 };
             let m = Mat::<f64>::from_fn(n, n, |i, j| columns[j][i] + shift);
             let lu = m.partial_piv_lu();
@@ -179,7 +200,13 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Solves `M δ = D u₀ − target` for the tension increment δ; returns δ, the velocity
 /// correction `S_h Dᵀ δ` (so that `u = u₀ − correction`) and the statistics.
-pub fn solve_increment(problem: &TensionProblem, precond: &Preconditioner, u0: &[Vec3], target: &[f64], options: &TensionOptions) -> Result<(Vec<f64>, Vec<Vec3>, TensionStats), TensionError> {
+pub fn solve_increment(
+    problem: &TensionProblem,
+    precond: &Preconditioner,
+    u0: &[Vec3],
+    target: &[f64],
+    options: &TensionOptions,
+) -> Result<(Vec<f64>, Vec<Vec3>, TensionStats), TensionError> {
     let n = problem.n();
     let mut b = vec![0.0; n];
     problem.area_rates(u0, &mut b);
@@ -257,7 +284,10 @@ pub fn solve_increment(problem: &TensionProblem, precond: &Preconditioner, u0: &
         }
         for (j, yj) in y.iter().enumerate() {
             delta.iter_mut().zip(&zs[j]).for_each(|(d, z)| *d += yj * z);
-            correction.iter_mut().zip(&vels[j]).for_each(|(c, v)| *c += v * *yj);
+            correction
+                .iter_mut()
+                .zip(&vels[j])
+                .for_each(|(c, v)| *c += v * *yj);
         }
         // true residual b − M δ via the stored products
         let mut md = vec![0.0; n];
@@ -270,7 +300,18 @@ pub fn solve_increment(problem: &TensionProblem, precond: &Preconditioner, u0: &
         }
     }
     if rel > options.tolerance {
-        return Err(TensionError::NotConverged { iterations, residual: rel, tolerance: options.tolerance });
+        return Err(TensionError::NotConverged {
+            iterations,
+            residual: rel,
+            tolerance: options.tolerance,
+        });
     }
-    Ok((delta, correction, TensionStats { iterations, residual: rel }))
+    Ok((
+        delta,
+        correction,
+        TensionStats {
+            iterations,
+            residual: rel,
+        },
+    ))
 }

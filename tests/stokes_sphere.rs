@@ -3,10 +3,26 @@ use crate::common::{max_norm, orders, sphere};
 use vesipair::mesh::Vec3;
 use vesipair::stokes::{QuadratureOptions, SingleLayer, SurfaceRef};
 
-fn single_layer(level: u32, options: &QuadratureOptions, density: impl Fn(Vec3) -> Vec3) -> (Vec<Vec3>, Vec<Vec3>) {
+fn single_layer(
+    level: u32,
+    options: &QuadratureOptions,
+    density: impl Fn(Vec3) -> Vec3,
+) -> (Vec<Vec3>, Vec<Vec3>) {
     let (m, g) = sphere(level);
-    let op = SingleLayer::new(&[SurfaceRef { topology: &m.topology, positions: &m.positions, geometry: &g }], options);
-    let forces: Vec<Vec3> = m.positions.iter().zip(&g.vertex_areas).map(|(x, a)| density(*x) * *a).collect();
+    let op = SingleLayer::new(
+        &[SurfaceRef {
+            topology: &m.topology,
+            positions: &m.positions,
+            geometry: &g,
+        }],
+        options,
+    );
+    let forces: Vec<Vec3> = m
+        .positions
+        .iter()
+        .zip(&g.vertex_areas)
+        .map(|(x, a)| density(*x) * *a)
+        .collect();
     let mut u = vec![Vec3::zeros(); forces.len()];
     op.apply(&forces, &mut u);
     (m.positions.clone(), u)
@@ -16,11 +32,18 @@ fn single_layer(level: u32, options: &QuadratureOptions, density: impl Fn(Vec3) 
 fn rel_error(x: &[Vec3], u: &[Vec3], exact: impl Fn(Vec3) -> Vec3) -> (f64, f64) {
     let e: Vec<Vec3> = x.iter().map(|p| exact(*p)).collect();
     let diff: Vec<Vec3> = u.iter().zip(&e).map(|(a, b)| a - b).collect();
-    let rms = (diff.iter().map(|d| d.norm_squared()).sum::<f64>() / e.iter().map(|d| d.norm_squared()).sum::<f64>()).sqrt();
+    let rms = (diff.iter().map(|d| d.norm_squared()).sum::<f64>()
+        / e.iter().map(|d| d.norm_squared()).sum::<f64>())
+    .sqrt();
     (max_norm(&diff) / max_norm(&e), rms)
 }
 
-fn convergence(name: &str, options: &QuadratureOptions, density: impl Fn(Vec3) -> Vec3 + Copy, exact: impl Fn(Vec3) -> Vec3 + Copy) -> Vec<f64> {
+fn convergence(
+    name: &str,
+    options: &QuadratureOptions,
+    density: impl Fn(Vec3) -> Vec3 + Copy,
+    exact: impl Fn(Vec3) -> Vec3 + Copy,
+) -> Vec<f64> {
     let both: Vec<(f64, f64)> = (2..=4)
         .map(|level| {
             let (x, u) = single_layer(level, options, density);
@@ -29,7 +52,12 @@ fn convergence(name: &str, options: &QuadratureOptions, density: impl Fn(Vec3) -
         .collect();
     let max: Vec<f64> = both.iter().map(|e| e.0).collect();
     let rms: Vec<f64> = both.iter().map(|e| e.1).collect();
-    let fmt = |o: Vec<f64>| o.iter().map(|o| format!("{o:.2}")).collect::<Vec<_>>().join(" ");
+    let fmt = |o: Vec<f64>| {
+        o.iter()
+            .map(|o| format!("{o:.2}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     println!("{name:<26} max L2 {:.2e} L3 {:.2e} L4 {:.2e} (orders {}) | rms L2 {:.2e} L3 {:.2e} L4 {:.2e} (orders {})", max[0], max[1], max[2], fmt(orders(&max)), rms[0], rms[1], rms[2], fmt(orders(&rms)));
     rms
 }
@@ -37,17 +65,28 @@ fn convergence(name: &str, options: &QuadratureOptions, density: impl Fn(Vec3) -
 #[test]
 fn uniform_traction_gives_stokes_drag_velocity() {
     let c = Vec3::new(0.3, -1.0, 0.5);
-    let errs = convergence("S[c] = (2/3) c", &QuadratureOptions::default(), |_| c, |_| c * (2.0 / 3.0));
+    let errs = convergence(
+        "S[c] = (2/3) c",
+        &QuadratureOptions::default(),
+        |_| c,
+        |_| c * (2.0 / 3.0),
+    );
     assert!(errs[1] < 5e-3, "L3 rms error {}", errs[1]);
     let o = orders(&errs);
-    assert!(o.iter().all(|&o| o > 1.5), "second order expected, observed {o:?}");
+    assert!(
+        o.iter().all(|&o| o > 1.5),
+        "second order expected, observed {o:?}"
+    );
 }
 
 #[test]
 fn normal_density_gives_no_flow() {
     // Without the subtraction this measures the raw quadrature error; with it the
     // normal part is removed identically, so check the raw operator converges.
-    let raw = QuadratureOptions { subtract_normal: false, ..Default::default() };
+    let raw = QuadratureOptions {
+        subtract_normal: false,
+        ..Default::default()
+    };
     let errs: Vec<f64> = (2..=4)
         .map(|level| {
             let (x, u) = single_layer(level, &raw, |p| p.normalize());
@@ -55,7 +94,13 @@ fn normal_density_gives_no_flow() {
             max_norm(&u)
         })
         .collect();
-    println!("S[n] = 0 (raw, max |u|)            L2 {:.3e}  L3 {:.3e}  L4 {:.3e}  orders {:?}", errs[0], errs[1], errs[2], orders(&errs));
+    println!(
+        "S[n] = 0 (raw, max |u|)            L2 {:.3e}  L3 {:.3e}  L4 {:.3e}  orders {:?}",
+        errs[0],
+        errs[1],
+        errs[2],
+        orders(&errs)
+    );
     assert!(errs[2] < errs[1] && errs[1] < errs[0]);
     assert!(errs[1] < 2e-2);
     let (_, u) = single_layer(3, &QuadratureOptions::default(), |p| p.normalize());
@@ -67,7 +112,12 @@ fn normal_density_gives_no_flow() {
 fn strain_density_gives_strain_flow() {
     // E symmetric traceless: S[E·n] = E·x / 5
     let e = nalgebra::Matrix3::new(0.5, 0.3, 0.0, 0.3, -0.2, 0.1, 0.0, 0.1, -0.3);
-    let errs = convergence("S[E·n] = E·x/5", &QuadratureOptions::default(), |p| e * p.normalize(), |p| e * p / 5.0);
+    let errs = convergence(
+        "S[E·n] = E·x/5",
+        &QuadratureOptions::default(),
+        |p| e * p.normalize(),
+        |p| e * p / 5.0,
+    );
     assert!(errs[1] < 1e-2 && errs[2] < 1e-2, "L3/L4 rms error {errs:?}");
     assert!(errs[2] < 0.5 * errs[0]);
 }
@@ -79,7 +129,10 @@ fn zonal(l: usize, p: Vec3) -> (f64, Vec3) {
     let z = n.z;
     let (y, dy) = match l {
         2 => (0.5 * (3.0 * z * z - 1.0), 3.0 * z),
-        3 => (0.5 * (5.0 * z * z * z - 3.0 * z), 0.5 * (15.0 * z * z - 3.0)),
+        3 => (
+            0.5 * (5.0 * z * z * z - 3.0 * z),
+            0.5 * (15.0 * z * z - 3.0),
+        ),
         _ => unreachable!("only l = 2, 3"),
     };
     // ∇_s Y = dY/dz · (e_z − n n_z)
@@ -102,7 +155,10 @@ fn vector_spherical_harmonic_responses() {
                 p.normalize() * (2.0 * lf * (lf + 1.0) / q * y) + gs * (3.0 / q)
             },
         );
-        assert!(errs[2] < 0.5 * errs[0] && errs[1] < 1.5e-2 && errs[2] < 1.5e-2, "l = {l}: {errs:?}");
+        assert!(
+            errs[2] < 0.5 * errs[0] && errs[1] < 1.5e-2 && errs[2] < 1.5e-2,
+            "l = {l}: {errs:?}"
+        );
         // traction ∇_s Y_l: u = 3l(l+1)/Q Y n + (2l²+2l+3)/Q ∇_s Y
         let errs = convergence(
             &format!("grad_s Y_{l} response"),
@@ -110,10 +166,14 @@ fn vector_spherical_harmonic_responses() {
             |p| zonal(l, p).1,
             |p| {
                 let (y, gs) = zonal(l, p);
-                p.normalize() * (3.0 * lf * (lf + 1.0) / q * y) + gs * ((2.0 * lf * lf + 2.0 * lf + 3.0) / q)
+                p.normalize() * (3.0 * lf * (lf + 1.0) / q * y)
+                    + gs * ((2.0 * lf * lf + 2.0 * lf + 3.0) / q)
             },
         );
-        assert!(errs[2] < 0.5 * errs[0] && errs[1] < 1.5e-2 && errs[2] < 1.5e-2, "l = {l}: {errs:?}");
+        assert!(
+            errs[2] < 0.5 * errs[0] && errs[1] < 1.5e-2 && errs[2] < 1.5e-2,
+            "l = {l}: {errs:?}"
+        );
         // traction n × ∇_s Y_l: u = 1/(2l+1) n × ∇_s Y
         let errs = convergence(
             &format!("n x grad_s Y_{l} response"),
@@ -121,7 +181,10 @@ fn vector_spherical_harmonic_responses() {
             |p| p.normalize().cross(&zonal(l, p).1),
             |p| p.normalize().cross(&zonal(l, p).1) / (2.0 * lf + 1.0),
         );
-        assert!(errs[2] < 0.5 * errs[0] && errs[1] < 1.5e-2 && errs[2] < 1.5e-2, "l = {l}: {errs:?}");
+        assert!(
+            errs[2] < 0.5 * errs[0] && errs[1] < 1.5e-2 && errs[2] < 1.5e-2,
+            "l = {l}: {errs:?}"
+        );
     }
 }
 
@@ -138,7 +201,18 @@ fn near_singular_rule_recovers_flow_of_nearby_sphere() {
         let pos_b: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
         let g_b = vesipair::geometry::Geometry::new(&m.topology, &pos_b);
         let velocity = |options: &QuadratureOptions| {
-            let surfaces = [SurfaceRef { topology: &m.topology, positions: &m.positions, geometry: &g }, SurfaceRef { topology: &m.topology, positions: &pos_b, geometry: &g_b }];
+            let surfaces = [
+                SurfaceRef {
+                    topology: &m.topology,
+                    positions: &m.positions,
+                    geometry: &g,
+                },
+                SurfaceRef {
+                    topology: &m.topology,
+                    positions: &pos_b,
+                    geometry: &g_b,
+                },
+            ];
             let op = SingleLayer::new(&surfaces, options);
             let mut forces = vec![Vec3::zeros(); 2 * n];
             for (j, a) in g_b.vertex_areas.iter().enumerate() {
@@ -149,15 +223,31 @@ fn near_singular_rule_recovers_flow_of_nearby_sphere() {
             u.truncate(n);
             u
         };
-        let reference = velocity(&QuadratureOptions { near_field_edges: 1e3, max_subdivision: 6, ..Default::default() });
+        let reference = velocity(&QuadratureOptions {
+            near_field_edges: 1e3,
+            max_subdivision: 6,
+            ..Default::default()
+        });
         let scale = max_norm(&reference);
-        let err = |u: &[Vec3]| u.iter().zip(&reference).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max) / scale;
-        let point = err(&velocity(&QuadratureOptions { near_field_edges: 0.0, ..Default::default() }));
+        let err = |u: &[Vec3]| {
+            u.iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max)
+                / scale
+        };
+        let point = err(&velocity(&QuadratureOptions {
+            near_field_edges: 0.0,
+            ..Default::default()
+        }));
         let near = err(&velocity(&QuadratureOptions::default()));
         println!("sphere {gap} a away (L3, h = 0.15): point rule error {point:.3e}, near-singular rule {near:.3e}");
         assert!(near < 3e-3, "gap {gap}: near-singular error {near}");
         if gap <= 0.03 {
-            assert!(near < 0.2 * point, "gap {gap}: near-singular rule must beat the point rule by 5x");
+            assert!(
+                near < 0.2 * point,
+                "gap {gap}: near-singular rule must beat the point rule by 5x"
+            );
         }
     }
 }

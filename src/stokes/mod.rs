@@ -62,11 +62,89 @@ pub struct QuadratureOptions {
 
 impl Default for QuadratureOptions {
     fn default() -> Self {
-        Self { duffy_order: 4, near_field_edges: 3.0, own_near_edges: 2.0, max_subdivision: 5, subtract_normal: true }
+        Self {
+            duffy_order: 4,
+            near_field_edges: 3.0,
+            own_near_edges: 2.0,
+            max_subdivision: 5,
+            subtract_normal: true,
+        }
     }
 }
 
-type Blocks = Vec<Vec<(usize, Matrix3<f64>)>>;
+type Block = (usize, Matrix3<f64>);
+type Blocks = Vec<Vec<Block>>;
+
+/// The part of the operator that depends only on one membrane's own shape: the singular
+/// and two-ring corrections and `S_h[n]`. Invariant under translation, so it can be
+/// reused while the shape is steady (see [`SelfQuadrature::drift`]).
+#[derive(Debug, Clone)]
+pub struct SelfQuadrature {
+    /// Corrections, local source indices.
+    blocks: Blocks,
+    /// `S_h[n A]` over the own surface (zero if the subtraction is off).
+    normal_residual: Vec<Vec3>,
+    /// Vertex positions relative to the centroid when built.
+    body_positions: Vec<Vec3>,
+    mean_edge: f64,
+}
+
+impl SelfQuadrature {
+    /// Builds the self corrections of one membrane (about half a kernel sum of work).
+    pub fn new(surf: &SurfaceRef, options: &QuadratureOptions) -> Self {
+        let duffy = duffy_rule(options.duffy_order);
+        let rules: Vec<Vec<TrianglePoint>> =
+            (0..=options.max_subdivision).map(subdivided_rule).collect();
+        let reach = options.own_near_edges * surf.geometry.mean_edge;
+        let blocks: Blocks = (0..surf.positions.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut b = singular_blocks(surf, i, &duffy);
+                if reach > 0.0 {
+                    merge_blocks(&mut b, own_near_blocks(surf, i, reach, &rules));
+                }
+                b
+            })
+            .collect();
+        let mut normal_residual = vec![Vec3::zeros(); surf.positions.len()];
+        if options.subtract_normal {
+            let na: Vec<Vec3> = surf
+                .geometry
+                .vertex_normals
+                .iter()
+                .zip(&surf.geometry.vertex_areas)
+                .map(|(n, a)| n * *a)
+                .collect();
+            let p = Soa::from_vec3(surf.positions);
+            let f = Soa::from_vec3(&na);
+            let mut u = Soa::zeros(na.len());
+            stokeslet_sum(&p, &p, &f, &mut u);
+            for (i, r) in normal_residual.iter_mut().enumerate() {
+                *r = u.get(i) + blocks[i].iter().map(|(j, b)| b * na[*j]).sum::<Vec3>();
+            }
+        }
+        let c = surf.geometry.centroid;
+        Self {
+            blocks,
+            normal_residual,
+            body_positions: surf.positions.iter().map(|p| p - c).collect(),
+            mean_edge: surf.geometry.mean_edge,
+        }
+    }
+
+    /// Largest displacement of a vertex relative to the centroid since this was built,
+    /// in mean edge lengths: the error budget for reusing it.
+    pub fn drift(&self, surf: &SurfaceRef) -> f64 {
+        let c = surf.geometry.centroid;
+        let d = surf
+            .positions
+            .iter()
+            .zip(&self.body_positions)
+            .map(|(p, q)| (p - c - q).norm_squared())
+            .fold(0.0, f64::max);
+        d.sqrt() / self.mean_edge
+    }
+}
 
 /// Matrix-free single-layer operator over all membranes of a scene (global vertex
 /// numbering: surface `s` occupies `offsets[s]..offsets[s + 1]`).
@@ -87,34 +165,54 @@ pub struct SingleLayer {
 }
 
 impl SingleLayer {
-    /// Builds the corrections for the current geometry (costs about one own-surface
-    /// kernel sum per membrane for `S_h[n]`).
+    /// Builds the operator for the current geometry, self corrections included.
     pub fn new(surfaces: &[SurfaceRef], options: &QuadratureOptions) -> Self {
+        let own: Vec<SelfQuadrature> = surfaces
+            .iter()
+            .map(|s| SelfQuadrature::new(s, options))
+            .collect();
+        let refs: Vec<&SelfQuadrature> = own.iter().collect();
+        Self::with_self_quadrature(surfaces, &refs, options)
+    }
+
+    /// Builds the operator from (possibly reused) self corrections; the near-singular
+    /// corrections between membranes are always recomputed.
+    pub fn with_self_quadrature(
+        surfaces: &[SurfaceRef],
+        own: &[&SelfQuadrature],
+        options: &QuadratureOptions,
+    ) -> Self {
+        assert_eq!(surfaces.len(), own.len());
         let mut offsets = vec![0];
         for s in surfaces {
             offsets.push(offsets.last().copied().unwrap_or(0) + s.positions.len());
         }
-        let all_pos: Vec<Vec3> = surfaces.iter().flat_map(|s| s.positions.iter().copied()).collect();
-        let normals: Vec<Vec3> = surfaces.iter().flat_map(|s| s.geometry.vertex_normals.iter().copied()).collect();
-        let areas: Vec<f64> = surfaces.iter().flat_map(|s| s.geometry.vertex_areas.iter().copied()).collect();
-        let duffy = duffy_rule(options.duffy_order);
-        let rules: Vec<Vec<TrianglePoint>> = (0..=options.max_subdivision).map(subdivided_rule).collect();
+        let all_pos: Vec<Vec3> = surfaces
+            .iter()
+            .flat_map(|s| s.positions.iter().copied())
+            .collect();
+        let normals: Vec<Vec3> = surfaces
+            .iter()
+            .flat_map(|s| s.geometry.vertex_normals.iter().copied())
+            .collect();
+        let areas: Vec<f64> = surfaces
+            .iter()
+            .flat_map(|s| s.geometry.vertex_areas.iter().copied())
+            .collect();
         let mut own_blocks: Blocks = Vec::with_capacity(all_pos.len());
-        for (s, surf) in surfaces.iter().enumerate() {
+        let mut normal_residual = Vec::with_capacity(all_pos.len());
+        for (s, q) in own.iter().enumerate() {
+            assert_eq!(q.blocks.len(), surfaces[s].positions.len());
             let off = offsets[s];
-            let reach = options.own_near_edges * surf.geometry.mean_edge;
-            let local: Blocks = (0..surf.positions.len())
-                .into_par_iter()
-                .map(|i| {
-                    let mut b = singular_blocks(surf, i, &duffy);
-                    if reach > 0.0 {
-                        merge_blocks(&mut b, own_near_blocks(surf, i, reach, &rules));
-                    }
-                    b.into_iter().map(|(v, m)| (v + off, m)).collect()
-                })
-                .collect();
-            own_blocks.extend(local);
+            own_blocks.extend(
+                q.blocks
+                    .iter()
+                    .map(|b| b.iter().map(|(v, m)| (v + off, *m)).collect::<Vec<_>>()),
+            );
+            normal_residual.extend(q.normal_residual.iter().copied());
         }
+        let rules: Vec<Vec<TrianglePoint>> =
+            (0..=options.max_subdivision).map(subdivided_rule).collect();
         let mut cross_blocks: Blocks = vec![Vec::new(); all_pos.len()];
         let mut near_pairs = 0;
         if options.near_field_edges > 0.0 && surfaces.len() > 1 {
@@ -123,40 +221,32 @@ impl SingleLayer {
                     if s == t {
                         continue;
                     }
-                    let reach = options.near_field_edges * other.geometry.mean_edge.max(surf.geometry.mean_edge);
-                    let results: Vec<(Vec<(usize, Matrix3<f64>)>, usize)> = (0..surf.positions.len())
-                        .into_par_iter()
-                        .map(|i| near_blocks(surf.positions[i], other, reach, &rules))
-                        .collect();
+                    let reach = options.near_field_edges
+                        * other.geometry.mean_edge.max(surf.geometry.mean_edge);
+                    let results: Vec<(Vec<Block>, usize)> =
+                        (0..surf.positions.len())
+                            .into_par_iter()
+                            .map(|i| near_blocks(surf.positions[i], other, reach, &rules))
+                            .collect();
                     for (i, (list, count)) in results.into_iter().enumerate() {
                         near_pairs += count;
-                        cross_blocks[offsets[s] + i].extend(list.into_iter().map(|(v, m)| (v + offsets[t], m)));
+                        cross_blocks[offsets[s] + i]
+                            .extend(list.into_iter().map(|(v, m)| (v + offsets[t], m)));
                     }
                 }
             }
         }
-        let mut op = Self {
+        Self {
             offsets,
             points: Soa::from_vec3(&all_pos),
             normals,
             areas,
             own_blocks,
             cross_blocks,
-            normal_residual: vec![Vec3::zeros(); all_pos.len()],
-            subtract: false,
+            normal_residual,
+            subtract: options.subtract_normal,
             near_pairs,
-        };
-        if options.subtract_normal {
-            let na: Vec<Vec3> = op.normals.iter().zip(&op.areas).map(|(n, a)| n * *a).collect();
-            let mut res = vec![Vec3::zeros(); na.len()];
-            for s in 0..surfaces.len() {
-                let r = op.offsets[s]..op.offsets[s + 1];
-                op.apply_own_uncorrected(s, &na[r.clone()], &mut res[r]);
-            }
-            op.normal_residual = res;
-            op.subtract = true;
         }
-        op
     }
 
     /// Total number of vertices over all surfaces.
@@ -241,7 +331,11 @@ impl SingleLayer {
 
     fn apply_own_uncorrected(&self, s: usize, forces: &[Vec3], out: &mut [Vec3]) {
         let r = self.range(s);
-        let p = Soa { x: self.points.x[r.clone()].to_vec(), y: self.points.y[r.clone()].to_vec(), z: self.points.z[r.clone()].to_vec() };
+        let p = Soa {
+            x: self.points.x[r.clone()].to_vec(),
+            y: self.points.y[r.clone()].to_vec(),
+            z: self.points.z[r.clone()].to_vec(),
+        };
         let f = Soa::from_vec3(forces);
         let mut u = Soa::zeros(forces.len());
         stokeslet_sum(&p, &p, &f, &mut u);
@@ -267,7 +361,11 @@ impl SingleLayer {
 
 /// Corrections for target `i` from its own triangles: Duffy rule on the linear density
 /// minus what the point rule assigns to those triangles. Keys are local vertex indices.
-fn singular_blocks(surf: &SurfaceRef, i: usize, duffy: &[TrianglePoint]) -> Vec<(usize, Matrix3<f64>)> {
+fn singular_blocks(
+    surf: &SurfaceRef,
+    i: usize,
+    duffy: &[TrianglePoint],
+) -> Vec<(usize, Matrix3<f64>)> {
     let topo = surf.topology;
     let pos = surf.positions;
     let areas = &surf.geometry.vertex_areas;
@@ -316,11 +414,20 @@ fn merge_blocks(into: &mut Vec<(usize, Matrix3<f64>)>, from: Vec<(usize, Matrix3
 
 /// Near-singular corrections for a target at `x` from the triangles of `other` closer
 /// than `reach`; returns local source indices and the number of triangles treated.
-fn near_blocks(x: Vec3, other: &SurfaceRef, reach: f64, rules: &[Vec<TrianglePoint>]) -> (Vec<(usize, Matrix3<f64>)>, usize) {
+fn near_blocks(
+    x: Vec3,
+    other: &SurfaceRef,
+    reach: f64,
+    rules: &[Vec<TrianglePoint>],
+) -> (Vec<(usize, Matrix3<f64>)>, usize) {
     let g = other.geometry;
     let mut out: Vec<(usize, Matrix3<f64>)> = Vec::new();
     // cheap reject: bounding sphere of the other surface
-    let radius = other.positions.iter().map(|p| (p - g.centroid).norm()).fold(0.0, f64::max);
+    let radius = other
+        .positions
+        .iter()
+        .map(|p| (p - g.centroid).norm())
+        .fold(0.0, f64::max);
     if (x - g.centroid).norm() > radius + reach {
         return (out, 0);
     }
@@ -335,9 +442,19 @@ fn near_blocks(x: Vec3, other: &SurfaceRef, reach: f64, rules: &[Vec<TrianglePoi
 
 /// Own-surface near-singular corrections for vertex `i` from the triangles touching its
 /// one-ring neighbours but not `i` itself (its two-ring), when closer than `reach`.
-fn own_near_blocks(surf: &SurfaceRef, i: usize, reach: f64, rules: &[Vec<TrianglePoint>]) -> Vec<(usize, Matrix3<f64>)> {
+fn own_near_blocks(
+    surf: &SurfaceRef,
+    i: usize,
+    reach: f64,
+    rules: &[Vec<TrianglePoint>],
+) -> Vec<(usize, Matrix3<f64>)> {
     let topo = surf.topology;
-    let mut faces: Vec<usize> = topo.neighbors(i).iter().flat_map(|&j| topo.vertex_faces(j).iter().copied()).filter(|&f| !topo.faces[f].contains(&i)).collect();
+    let mut faces: Vec<usize> = topo
+        .neighbors(i)
+        .iter()
+        .flat_map(|&j| topo.vertex_faces(j).iter().copied())
+        .filter(|&f| !topo.faces[f].contains(&i))
+        .collect();
     faces.sort_unstable();
     faces.dedup();
     let mut out = Vec::new();
@@ -349,11 +466,21 @@ fn own_near_blocks(surf: &SurfaceRef, i: usize, reach: f64, rules: &[Vec<Triangl
 
 /// Adds to `out` the subdivided-rule correction of triangle `f` of `surf` for a target at
 /// `x`, if the triangle is within `reach`; returns whether it was.
-fn face_block(x: Vec3, surf: &SurfaceRef, f: usize, reach: f64, rules: &[Vec<TrianglePoint>], out: &mut Vec<(usize, Matrix3<f64>)>) -> bool {
+fn face_block(
+    x: Vec3,
+    surf: &SurfaceRef,
+    f: usize,
+    reach: f64,
+    rules: &[Vec<TrianglePoint>],
+    out: &mut Vec<(usize, Matrix3<f64>)>,
+) -> bool {
     let face = surf.topology.faces[f];
     let c = face.map(|v| surf.positions[v]);
     let centroid = (c[0] + c[1] + c[2]) / 3.0;
-    let size = (c[0] - centroid).norm().max((c[1] - centroid).norm()).max((c[2] - centroid).norm());
+    let size = (c[0] - centroid)
+        .norm()
+        .max((c[1] - centroid).norm())
+        .max((c[2] - centroid).norm());
     if (x - centroid).norm() - size > reach {
         return false;
     }
@@ -374,7 +501,10 @@ fn face_block(x: Vec3, surf: &SurfaceRef, f: usize, reach: f64, rules: &[Vec<Tri
     }
     let mut blocks = Vec::with_capacity(3);
     for v in 0..3 {
-        blocks.push((face[v], (w[v] - stokeslet(x - c[v]) * (af / 3.0)) / surf.geometry.vertex_areas[face[v]]));
+        blocks.push((
+            face[v],
+            (w[v] - stokeslet(x - c[v]) * (af / 3.0)) / surf.geometry.vertex_areas[face[v]],
+        ));
     }
     merge_blocks(out, blocks);
     true

@@ -48,7 +48,10 @@ pub fn duffy_rule(n: usize) -> Vec<TrianglePoint> {
     let mut pts = Vec::with_capacity(n * n);
     for &(u, wu) in &gl {
         for &(v, wv) in &gl {
-            pts.push(TrianglePoint { bary: [1.0 - u, u * (1.0 - v), u * v], weight: 2.0 * u * wu * wv });
+            pts.push(TrianglePoint {
+                bary: [1.0 - u, u * (1.0 - v), u * v],
+                weight: 2.0 * u * wu * wv,
+            });
         }
     }
     pts
@@ -60,13 +63,20 @@ pub fn subdivided_rule(level: u32) -> Vec<TrianglePoint> {
     let n = 1usize << level;
     let h = 1.0 / n as f64;
     let sub_weight = 1.0 / (n * n) as f64;
-    let base = [[2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0], [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0]];
+    let base = [
+        [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
+        [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+        [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
+    ];
     let mut pts = Vec::with_capacity(3 * n * n);
     let mut push = |corners: [[f64; 2]; 3]| {
         for b in &base {
             let s = b[0] * corners[0][0] + b[1] * corners[1][0] + b[2] * corners[2][0];
             let t = b[0] * corners[0][1] + b[1] * corners[1][1] + b[2] * corners[2][1];
-            pts.push(TrianglePoint { bary: [1.0 - s - t, s, t], weight: sub_weight / 3.0 });
+            pts.push(TrianglePoint {
+                bary: [1.0 - s - t, s, t],
+                weight: sub_weight / 3.0,
+            });
         }
     };
     for i in 0..n {
@@ -95,7 +105,10 @@ mod tests {
         let rule = gauss_legendre_unit(5);
         for k in 0..10 {
             let q: f64 = rule.iter().map(|(x, w)| w * x.powi(k)).sum();
-            assert!((q - 1.0 / (k as f64 + 1.0)).abs() < 1e-14, "degree {k}: {q}");
+            assert!(
+                (q - 1.0 / (k as f64 + 1.0)).abs() < 1e-14,
+                "degree {k}: {q}"
+            );
         }
     }
 

@@ -1,0 +1,131 @@
+//! On-disk cache of relaxed single vesicles, keyed by everything the relaxation depends
+//! on (`Scene::relax_key`). One JSON file per key; a corrupt or mismatched entry is
+//! treated as absent and recomputed.
+
+use crate::mesh::{icosphere, Vec3};
+use crate::sim::relax::RelaxOutcome;
+use crate::sim::Vesicle;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Cache errors (writing only: reading failures mean "not cached").
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CacheError {
+    #[error("cannot write the relaxation cache {path}: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+#[derive(Serialize, Deserialize)]
+struct Entry {
+    key: String,
+    level: u32,
+    positions: Vec<[f64; 3]>,
+    tension: Vec<f64>,
+    reference_area: f64,
+    reference_volume: f64,
+    inclination: f64,
+    period: f64,
+    cross_section_radius: f64,
+    strain: f64,
+    steps: u64,
+}
+
+/// Default cache directory: `$VESIPAIR_CACHE`, else `$XDG_CACHE_HOME/vesipair`, else
+/// `~/.cache/vesipair`, else `.vesipair-cache`.
+pub fn default_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("VESIPAIR_CACHE") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("vesipair");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("vesipair");
+    }
+    PathBuf::from(".vesipair-cache")
+}
+
+fn path(dir: &Path, key: &str) -> PathBuf {
+    dir.join(format!("relax-{key}.json"))
+}
+
+/// The cached relaxation for `key` on an icosphere of `level`, if present and valid.
+pub fn load(dir: &Path, key: &str, level: u32) -> Option<RelaxOutcome> {
+    let text = std::fs::read_to_string(path(dir, key)).ok()?;
+    let e: Entry = serde_json::from_str(&text).ok()?;
+    let mut mesh = icosphere(level).ok()?;
+    if e.key != key
+        || e.level != level
+        || e.positions.len() != mesh.n_vertices()
+        || e.tension.len() != mesh.n_vertices()
+    {
+        return None;
+    }
+    mesh.positions = e
+        .positions
+        .iter()
+        .map(|p| Vec3::new(p[0], p[1], p[2]))
+        .collect();
+    if !mesh
+        .positions
+        .iter()
+        .all(|p| p.iter().all(|c| c.is_finite()))
+    {
+        return None;
+    }
+    Some(RelaxOutcome {
+        vesicle: Vesicle {
+            mesh,
+            tension: e.tension,
+            reference_area: e.reference_area,
+            reference_volume: e.reference_volume,
+        },
+        inclination: e.inclination,
+        period: e.period,
+        cross_section_radius: e.cross_section_radius,
+        strain: e.strain,
+        steps: e.steps,
+    })
+}
+
+/// Stores a relaxation under `key` (atomically: written to a temporary file, renamed).
+pub fn save(
+    dir: &Path,
+    key: &str,
+    level: u32,
+    outcome: &RelaxOutcome,
+) -> Result<PathBuf, CacheError> {
+    let v = &outcome.vesicle;
+    let e = Entry {
+        key: key.to_string(),
+        level,
+        positions: v.mesh.positions.iter().map(|p| [p.x, p.y, p.z]).collect(),
+        tension: v.tension.clone(),
+        reference_area: v.reference_area,
+        reference_volume: v.reference_volume,
+        inclination: outcome.inclination,
+        period: outcome.period,
+        cross_section_radius: outcome.cross_section_radius,
+        strain: outcome.strain,
+        steps: outcome.steps,
+    };
+    let target = path(dir, key);
+    let write = || -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        let tmp = target.with_extension("json.tmp");
+        std::fs::write(
+            &tmp,
+            serde_json::to_string(&e).map_err(std::io::Error::other)?,
+        )?;
+        std::fs::rename(&tmp, &target)
+    };
+    write().map_err(|source| CacheError::Write {
+        path: target.clone(),
+        source,
+    })?;
+    Ok(target)
+}

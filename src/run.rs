@@ -1,0 +1,267 @@
+//! Turning a validated scene into simulations: parameters, initial shapes, the pair set-up
+//! and the pair run loop with its summary. No file I/O here (see `cache` and `main`).
+
+use crate::bending::BendingScheme;
+use crate::geometry::cross_section;
+use crate::mesh::{prolate_vesicle, MeshError, Vec3};
+use crate::scene::{BendingSchemeName, Scene};
+use crate::sim::relax::RelaxSettings;
+use crate::sim::{
+    overlapping, Guard, Observer, SimError, Simulation, State, StepParams, StepReport, Vesicle,
+};
+use crate::stokes::QuadratureOptions;
+use crate::tension::TensionOptions;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Time-step parameters from a scene.
+pub fn step_params(scene: &Scene) -> StepParams {
+    let s = &scene.solver;
+    StepParams {
+        capillary: scene.flow.capillary,
+        dt: scene.time.dt,
+        bending: match s.bending_scheme {
+            BendingSchemeName::Cotangent => BendingScheme::Cotangent,
+            BendingSchemeName::Julicher => BendingScheme::Julicher,
+        },
+        quadrature: QuadratureOptions {
+            near_field_edges: s.near_field_edges,
+            ..Default::default()
+        },
+        tension: TensionOptions {
+            tolerance: s.tension_tolerance,
+            max_iterations: s.tension_max_iterations as usize,
+            ..Default::default()
+        },
+        area_relaxation_time: s.area_relaxation_time,
+        mesh_regularization: s.mesh_regularization,
+        volume_correction: true,
+        preconditioner_refresh: u64::from(s.preconditioner_refresh),
+        preconditioner_iterations: 6,
+        quadrature_drift: 0.02,
+        guard: Guard {
+            max_velocity: scene.guard.max_velocity,
+            min_angle: scene.guard.min_angle_degrees.to_radians(),
+            min_gap: scene.guard.min_gap,
+        },
+    }
+}
+
+/// Relaxation settings from a scene.
+pub fn relax_settings(scene: &Scene) -> RelaxSettings {
+    let r = &scene.relax;
+    RelaxSettings {
+        max_strain: r.max_strain,
+        window_strain: r.window_strain,
+        angle_tolerance: r.angle_tolerance,
+        shape_tolerance: r.shape_tolerance,
+    }
+}
+
+/// The initial shape of vesicle `index` (0 or 1): an equal-volume prolate spheroid at the
+/// scene's initial inclination, centred at the origin.
+pub fn initial_vesicle(scene: &Scene, index: usize) -> Result<Vesicle, MeshError> {
+    let p = scene.vesicle(index);
+    Ok(Vesicle::new(prolate_vesicle(
+        p.mesh_level,
+        p.reduced_volume,
+        p.radius,
+        scene.relax.initial_inclination,
+    )?))
+}
+
+/// Places copies of two relaxed vesicles so that `R12 = C2 − C1 = r12`, symmetric about
+/// the origin (C1 = −r12/2, C2 = +r12/2).
+pub fn place_pair(first: &Vesicle, second: &Vesicle, r12: Vec3) -> State {
+    let mut a = first.clone();
+    let mut b = second.clone();
+    let ca = a.geometry().centroid;
+    let cb = b.geometry().centroid;
+    a.translate(-r12 * 0.5 - ca);
+    b.translate(r12 * 0.5 - cb);
+    State {
+        vesicles: vec![a, b],
+        time: 0.0,
+        step: 0,
+    }
+}
+
+/// The initial vesicles intersect.
+#[derive(Debug, thiserror::Error)]
+#[error("the initial vesicles overlap at R12 = ({x:.3}, {y:.3}, {z:.3}) a (pair.x0, pair.y0, pair.z0): move them apart")]
+pub struct OverlapError {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// Checks that a placed pair does not intersect.
+pub fn check_no_overlap(state: &State) -> Result<(), OverlapError> {
+    if overlapping(&state.vesicles) {
+        let r = state.r12();
+        return Err(OverlapError {
+            x: r.x,
+            y: r.y,
+            z: r.z,
+        });
+    }
+    Ok(())
+}
+
+/// The JSON summary of a pair run (lengths in a, time in η a³/κ).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PairSummary {
+    /// Net transverse displacements of R12: `y_f − y_i`, `z_f − z_i` (a).
+    pub delta_y: f64,
+    pub delta_z: f64,
+    /// Radius of the xy cross-section of vesicle 1 before the interaction (a).
+    pub r0: f64,
+    pub x0: f64,
+    pub y0: f64,
+    pub z0: f64,
+    /// Final R12 (a).
+    pub r12_final: [f64; 3],
+    pub steps: u64,
+    pub sim_time: f64,
+    pub wall_seconds: f64,
+    /// Mean wall time per step (ms).
+    pub step_ms_mean: f64,
+    /// Largest `|A/A⁰ − 1|` and `|V/V⁰ − 1|` of any vesicle over the run (volume measured
+    /// before each step's correction).
+    pub area_drift_max: f64,
+    pub volume_drift_max: f64,
+    /// Smallest vertex–vertex distance between the membranes over the run (a).
+    pub min_gap: f64,
+    /// R12.x where the gap was smallest (a).
+    pub min_gap_x: f64,
+    pub tension_iterations_mean: f64,
+    pub tension_residual_max: f64,
+    pub capillary: f64,
+    pub dt: f64,
+    pub mesh_levels: [u32; 2],
+    pub reduced_volumes: [f64; 2],
+}
+
+/// Running statistics of a pair run; an [`Observer`].
+#[derive(Debug, Clone, Default)]
+pub struct PairStats {
+    pub steps: u64,
+    pub area_drift_max: f64,
+    pub volume_drift_max: f64,
+    pub min_gap: f64,
+    pub min_gap_x: f64,
+    pub iterations_total: u64,
+    pub residual_max: f64,
+    pub last_r12: Vec3,
+}
+
+impl Observer for PairStats {
+    fn observe(&mut self, state: &State, report: &StepReport) {
+        if self.steps == 0 {
+            self.min_gap = f64::INFINITY;
+        }
+        self.steps += 1;
+        self.area_drift_max = report
+            .area_drift
+            .iter()
+            .fold(self.area_drift_max, |m, d| m.max(d.abs()));
+        self.volume_drift_max = report
+            .volume_drift
+            .iter()
+            .fold(self.volume_drift_max, |m, d| m.max(d.abs()));
+        let r12 = state.r12();
+        if report.min_gap < self.min_gap {
+            self.min_gap = report.min_gap;
+            self.min_gap_x = r12.x;
+        }
+        self.iterations_total += report.tension_iterations as u64;
+        self.residual_max = self.residual_max.max(report.tension_residual);
+        self.last_r12 = r12;
+    }
+}
+
+/// A pair run stopped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("the run reached time.max_steps = {max_steps} with R12.x = {x:.3} a still below pair.x_end = {x_end} a; raise time.max_steps")]
+    MaxSteps { max_steps: u64, x: f64, x_end: f64 },
+    #[error("interrupted at step {step}")]
+    Interrupted { step: u64 },
+}
+
+/// Integrates a placed pair until `R12.x ≥ x_end`, calling `observer` every step and
+/// `keep_going` before each (return false to stop, e.g. on Ctrl-C).
+pub fn run_pair(
+    scene: &Scene,
+    state: State,
+    observer: &mut dyn Observer,
+    keep_going: &dyn Fn() -> bool,
+) -> Result<PairSummary, RunError> {
+    let start = Instant::now();
+    let r12_initial = state.r12();
+    let first = &state.vesicles[0];
+    let g = first.geometry();
+    let r0 = cross_section(
+        &first.mesh.topology,
+        &first.mesh.positions,
+        None,
+        g.centroid.z,
+    )
+    .radius();
+    let levels = [scene.vesicle(0).mesh_level, scene.vesicle(1).mesh_level];
+    let nus = [
+        scene.vesicle(0).reduced_volume,
+        scene.vesicle(1).reduced_volume,
+    ];
+    let mut sim = Simulation::new(state, step_params(scene));
+    let mut stats = PairStats::default();
+    loop {
+        let r12 = sim.state.r12();
+        if r12.x >= scene.pair.x_end {
+            break;
+        }
+        if sim.state.step >= scene.time.max_steps {
+            return Err(RunError::MaxSteps {
+                max_steps: scene.time.max_steps,
+                x: r12.x,
+                x_end: scene.pair.x_end,
+            });
+        }
+        if !keep_going() {
+            return Err(RunError::Interrupted {
+                step: sim.state.step,
+            });
+        }
+        let report = sim.step()?;
+        stats.observe(&sim.state, &report);
+        observer.observe(&sim.state, &report);
+    }
+    let r12 = sim.state.r12();
+    let wall = start.elapsed().as_secs_f64();
+    Ok(PairSummary {
+        delta_y: r12.y - r12_initial.y,
+        delta_z: r12.z - r12_initial.z,
+        r0,
+        x0: r12_initial.x,
+        y0: r12_initial.y,
+        z0: r12_initial.z,
+        r12_final: [r12.x, r12.y, r12.z],
+        steps: sim.state.step,
+        sim_time: sim.state.time,
+        wall_seconds: wall,
+        step_ms_mean: 1e3 * wall / sim.state.step.max(1) as f64,
+        area_drift_max: stats.area_drift_max,
+        volume_drift_max: stats.volume_drift_max,
+        min_gap: stats.min_gap,
+        min_gap_x: stats.min_gap_x,
+        tension_iterations_mean: stats.iterations_total as f64 / stats.steps.max(1) as f64,
+        tension_residual_max: stats.residual_max,
+        capillary: scene.flow.capillary,
+        dt: scene.time.dt,
+        mesh_levels: levels,
+        reduced_volumes: nus,
+    })
+}

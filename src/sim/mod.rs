@@ -1,0 +1,523 @@
+//! The simulation: state, one explicit time step, the blow-up guard, observers.
+//!
+//! Each step, for every membrane: geometry → bending force `F_b = −∂E/∂x` → single-layer
+//! operator → tension solve (local area conservation with the full velocity) → vertex
+//! motion with the normal velocity, the membrane's mean velocity and a tangential mesh
+//! regularisation → volume correction → guard. Units: lengths `a`, time `η a³/κ`,
+//! velocities `κ/(η a²)`, tension `κ/a²`, the shear rate equals `Ca`.
+
+pub mod relax;
+
+use crate::bending::{Bending, BendingScheme};
+use crate::geometry::{min_angle, winding_number, Geometry};
+use crate::mesh::{Mesh, Vec3};
+use crate::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
+use crate::tension::{
+    solve_increment, Preconditioner, TensionError, TensionOptions, TensionProblem,
+};
+use std::time::Instant;
+
+/// One membrane: its mesh, tension field and the reference area and volume it must keep.
+#[derive(Debug, Clone)]
+pub struct Vesicle {
+    pub mesh: Mesh,
+    /// Tension ζ at each vertex (κ/a²).
+    pub tension: Vec<f64>,
+    /// Area the membrane keeps (a²), set at creation.
+    pub reference_area: f64,
+    /// Volume the membrane keeps (a³), set at creation.
+    pub reference_volume: f64,
+}
+
+impl Vesicle {
+    /// A vesicle whose reference area and volume are those of `mesh`, with zero tension.
+    pub fn new(mesh: Mesh) -> Self {
+        let g = Geometry::new(&mesh.topology, &mesh.positions);
+        let n = mesh.n_vertices();
+        Self {
+            mesh,
+            tension: vec![0.0; n],
+            reference_area: g.area,
+            reference_volume: g.volume,
+        }
+    }
+
+    /// Current geometry.
+    pub fn geometry(&self) -> Geometry {
+        Geometry::new(&self.mesh.topology, &self.mesh.positions)
+    }
+
+    /// Moves every vertex by `shift` (a).
+    pub fn translate(&mut self, shift: Vec3) {
+        self.mesh.positions.iter_mut().for_each(|p| *p += shift);
+    }
+}
+
+/// Numerical parameters of the time step (all dimensionless in the solver units).
+#[derive(Debug, Clone)]
+pub struct StepParams {
+    /// Capillary number = shear rate `γ̇` in solver units; imposed flow `v∞ = Ca y e_x`.
+    pub capillary: f64,
+    /// Time step (η a³/κ).
+    pub dt: f64,
+    pub bending: BendingScheme,
+    pub quadrature: QuadratureOptions,
+    pub tension: TensionOptions,
+    /// Relaxation time τ of the global area drift (η a³/κ): the area-rate target is
+    /// `A_i (A⁰/A − 1)/τ`.
+    pub area_relaxation_time: f64,
+    /// Tangential mesh smoothing rate relative to `max(Ca, 1)`.
+    pub mesh_regularization: f64,
+    /// Rescale each membrane along its normals every step to restore its volume.
+    pub volume_correction: bool,
+    /// Steps between rebuilds of the tension preconditioner (it is also rebuilt when a
+    /// solve needs more than `preconditioner_iterations` iterations).
+    pub preconditioner_refresh: u64,
+    pub preconditioner_iterations: usize,
+    /// A membrane's self quadrature (singular corrections, `S_h[n]`) is reused until a
+    /// vertex has moved this many mean edge lengths relative to its centroid.
+    pub quadrature_drift: f64,
+    pub guard: Guard,
+}
+
+/// Limits of the blow-up guard.
+#[derive(Debug, Clone)]
+pub struct Guard {
+    /// Largest allowed `max_i |u_i − v∞(x_i)|` (κ/(η a²)) in units of `1 + Ca`.
+    pub max_velocity: f64,
+    /// Smallest allowed triangle angle (radians).
+    pub min_angle: f64,
+    /// Smallest allowed gap between two membranes (a).
+    pub min_gap: f64,
+}
+
+/// The simulated system.
+#[derive(Debug, Clone)]
+pub struct State {
+    pub vesicles: Vec<Vesicle>,
+    /// Simulation time (η a³/κ).
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+}
+
+impl State {
+    /// Centroids of every vesicle (a).
+    pub fn centroids(&self) -> Vec<Vec3> {
+        self.vesicles
+            .iter()
+            .map(|v| v.geometry().centroid)
+            .collect()
+    }
+    /// `R12 = C2 − C1` (a); zero for one vesicle.
+    pub fn r12(&self) -> Vec3 {
+        let c = self.centroids();
+        if c.len() < 2 {
+            Vec3::zeros()
+        } else {
+            c[1] - c[0]
+        }
+    }
+}
+
+/// Wall-clock split of one step (seconds).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepTimings {
+    /// Single-layer set-up and applications outside the tension solve.
+    pub stokes: f64,
+    /// Tension solve (its single-layer applications included) and preconditioner.
+    pub tension: f64,
+    /// Geometry and bending forces.
+    pub forces: f64,
+    /// Vertex update, corrections and guard.
+    pub other: f64,
+}
+
+impl StepTimings {
+    pub fn total(&self) -> f64 {
+        self.stokes + self.tension + self.forces + self.other
+    }
+}
+
+/// What a step computed, for observers.
+#[derive(Debug, Clone)]
+pub struct StepReport {
+    /// Step number just completed (1-based) and the time reached.
+    pub step: u64,
+    pub time: f64,
+    /// Full membrane velocity at each vertex of each vesicle, at the start of the step.
+    pub velocities: Vec<Vec<Vec3>>,
+    pub tension_iterations: usize,
+    pub tension_residual: f64,
+    pub preconditioner_rebuilt: bool,
+    /// Relative drifts `A/A⁰ − 1`, `V/V⁰ − 1` per vesicle after the step (volume: before
+    /// the correction, i.e. what this step alone would have left).
+    pub area_drift: Vec<f64>,
+    pub volume_drift: Vec<f64>,
+    /// Smallest vertex–vertex distance between membranes (a); infinite for one vesicle.
+    pub min_gap: f64,
+    pub max_velocity: f64,
+    pub timings: StepTimings,
+}
+
+/// Why a run stopped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    #[error("numerical blow-up at step {step} (t = {time:.6}): {cause}. Remedy: {remedy}")]
+    BlowUp {
+        step: u64,
+        time: f64,
+        cause: String,
+        remedy: String,
+    },
+    #[error("tension solve failed at step {step} (t = {time:.6}): {source}")]
+    Tension {
+        step: u64,
+        time: f64,
+        source: TensionError,
+    },
+}
+
+/// Receives every completed step (recorder, progress bar, summary).
+pub trait Observer {
+    fn observe(&mut self, state: &State, report: &StepReport);
+}
+
+/// Integrates a [`State`] in time.
+pub struct Simulation {
+    pub state: State,
+    pub params: StepParams,
+    bending: Vec<Bending>,
+    preconditioner: Option<Preconditioner>,
+    steps_since_preconditioner: u64,
+    self_quadrature: Vec<Option<SelfQuadrature>>,
+    /// Self-quadrature rebuilds so far (all membranes).
+    pub quadrature_rebuilds: u64,
+}
+
+impl Simulation {
+    pub fn new(state: State, params: StepParams) -> Self {
+        // Sequential dense factorisations: bitwise reproducible whatever the thread count.
+        faer::set_global_parallelism(faer::Par::Seq);
+        let bending = state
+            .vesicles
+            .iter()
+            .map(|v| Bending::new(params.bending, &v.mesh.topology))
+            .collect();
+        let n = state.vesicles.len();
+        Self {
+            state,
+            params,
+            bending,
+            preconditioner: None,
+            steps_since_preconditioner: 0,
+            self_quadrature: vec![None; n],
+            quadrature_rebuilds: 0,
+        }
+    }
+
+    fn blow_up(&self, cause: String) -> SimError {
+        SimError::BlowUp {
+            step: self.state.step + 1,
+            time: self.state.time,
+            cause,
+            remedy: format!(
+                "reduce time.dt (now {:.3e}) or refine the mesh; check the scene parameters",
+                self.params.dt
+            ),
+        }
+    }
+
+    /// Advances one explicit step.
+    pub fn step(&mut self) -> Result<StepReport, SimError> {
+        let p = self.params.clone();
+        let mut timings = StepTimings::default();
+        let t0 = Instant::now();
+        let geoms: Vec<Geometry> = self.state.vesicles.iter().map(|v| v.geometry()).collect();
+        let counts: Vec<usize> = self
+            .state
+            .vesicles
+            .iter()
+            .map(|v| v.mesh.n_vertices())
+            .collect();
+        let n: usize = counts.iter().sum();
+        let mut forces = Vec::with_capacity(n);
+        for (v, b) in self.state.vesicles.iter().zip(&self.bending) {
+            let mut f = vec![Vec3::zeros(); v.mesh.n_vertices()];
+            b.energy_and_forces(&v.mesh.positions, 1.0, &mut f);
+            forces.extend(f);
+        }
+        timings.forces = t0.elapsed().as_secs_f64();
+
+        let t1 = Instant::now();
+        let surfaces: Vec<SurfaceRef> = self
+            .state
+            .vesicles
+            .iter()
+            .zip(&geoms)
+            .map(|(v, g)| SurfaceRef {
+                topology: &v.mesh.topology,
+                positions: &v.mesh.positions,
+                geometry: g,
+            })
+            .collect();
+        for (k, surf) in surfaces.iter().enumerate() {
+            let stale = match &self.self_quadrature[k] {
+                Some(q) => q.drift(surf) > p.quadrature_drift,
+                None => true,
+            };
+            if stale {
+                self.self_quadrature[k] = Some(SelfQuadrature::new(surf, &p.quadrature));
+                self.quadrature_rebuilds += 1;
+            }
+        }
+        let own: Vec<&SelfQuadrature> = self.self_quadrature.iter().flatten().collect();
+        let op = SingleLayer::with_self_quadrature(&surfaces, &own, &p.quadrature);
+        let problem = TensionProblem {
+            operator: &op,
+            surfaces: &surfaces,
+        };
+        let zeta: Vec<f64> = self
+            .state
+            .vesicles
+            .iter()
+            .flat_map(|v| v.tension.iter().copied())
+            .collect();
+        let mut tension_force = vec![Vec3::zeros(); n];
+        problem.tension_force(&zeta, &mut tension_force);
+        let total: Vec<Vec3> = forces
+            .iter()
+            .zip(&tension_force)
+            .map(|(a, b)| a + b)
+            .collect();
+        let mut u0 = vec![Vec3::zeros(); n];
+        op.apply(&total, &mut u0);
+        let positions: Vec<Vec3> = self
+            .state
+            .vesicles
+            .iter()
+            .flat_map(|v| v.mesh.positions.iter().copied())
+            .collect();
+        for (u, x) in u0.iter_mut().zip(&positions) {
+            u.x += p.capillary * x.y;
+        }
+        let mut target = Vec::with_capacity(n);
+        for (v, g) in self.state.vesicles.iter().zip(&geoms) {
+            let rate = (v.reference_area / g.area - 1.0) / p.area_relaxation_time;
+            target.extend(g.vertex_areas.iter().map(|a| a * rate));
+        }
+        timings.stokes = t1.elapsed().as_secs_f64();
+
+        let t2 = Instant::now();
+        let mut rebuilt = false;
+        if self.preconditioner.is_none()
+            || self.steps_since_preconditioner >= p.preconditioner_refresh
+        {
+            self.preconditioner = Some(self.build_preconditioner(&problem)?);
+            rebuilt = true;
+        }
+        let solved = match self.preconditioner.as_ref() {
+            Some(pc) => solve_increment(&problem, pc, &u0, &target, &p.tension),
+            None => unreachable!("preconditioner built above"),
+        };
+        let (delta, correction, stats) = match solved {
+            Ok(x) => x,
+            Err(TensionError::NotConverged { .. }) if !rebuilt => {
+                // a stale preconditioner: rebuild once and retry
+                let pc = self.build_preconditioner(&problem)?;
+                rebuilt = true;
+                let r = solve_increment(&problem, &pc, &u0, &target, &p.tension);
+                self.preconditioner = Some(pc);
+                r.map_err(|source| SimError::Tension {
+                    step: self.state.step + 1,
+                    time: self.state.time,
+                    source,
+                })?
+            }
+            Err(source) => {
+                return Err(SimError::Tension {
+                    step: self.state.step + 1,
+                    time: self.state.time,
+                    source,
+                })
+            }
+        };
+        if rebuilt {
+            self.steps_since_preconditioner = 0;
+        } else if stats.iterations > p.preconditioner_iterations {
+            // converged, but slowly: refresh before the next step
+            self.steps_since_preconditioner = p.preconditioner_refresh;
+        }
+        self.steps_since_preconditioner += 1;
+        let u: Vec<Vec3> = u0.iter().zip(&correction).map(|(a, b)| a - b).collect();
+        timings.tension = t2.elapsed().as_secs_f64();
+
+        let t3 = Instant::now();
+        let mut max_velocity: f64 = 0.0;
+        for (ui, x) in u.iter().zip(&positions) {
+            let rel = (ui - Vec3::new(p.capillary * x.y, 0.0, 0.0)).norm();
+            if !rel.is_finite() {
+                return Err(self.blow_up("non-finite membrane velocity".into()));
+            }
+            max_velocity = max_velocity.max(rel);
+        }
+        let limit = p.guard.max_velocity * (1.0 + p.capillary);
+        if max_velocity > limit {
+            return Err(self.blow_up(format!("membrane velocity relative to the imposed flow reached {max_velocity:.3e}, above the limit {limit:.3e} (guard.max_velocity·(1+Ca))")));
+        }
+        // split per vesicle and move the vertices
+        let mut velocities = Vec::with_capacity(counts.len());
+        let mut offset = 0;
+        let mut area_drift = Vec::new();
+        let mut volume_drift = Vec::new();
+        let reg_rate = p.mesh_regularization * p.capillary.max(1.0);
+        for (k, v) in self.state.vesicles.iter_mut().enumerate() {
+            let g = &geoms[k];
+            let nk = counts[k];
+            let uk = u[offset..offset + nk].to_vec();
+            for (i, z) in v.tension.iter_mut().enumerate() {
+                *z += delta[offset + i];
+            }
+            let weight: f64 = g.vertex_areas.iter().sum();
+            let mean_u = uk
+                .iter()
+                .zip(&g.vertex_areas)
+                .map(|(a, w)| a * *w)
+                .sum::<Vec3>()
+                / weight;
+            let topo = v.mesh.topology.clone();
+            let new_pos: Vec<Vec3> = (0..nk)
+                .map(|i| {
+                    let x = v.mesh.positions[i];
+                    let nrm = g.vertex_normals[i];
+                    let rel = uk[i] - mean_u;
+                    let nb = topo.neighbors(i);
+                    let centre =
+                        nb.iter().map(|&j| v.mesh.positions[j]).sum::<Vec3>() / nb.len() as f64;
+                    let lap = centre - x;
+                    let tangential = (lap - nrm * nrm.dot(&lap)) * reg_rate;
+                    x + (mean_u + nrm * rel.dot(&nrm) + tangential) * p.dt
+                })
+                .collect();
+            v.mesh.positions = new_pos;
+            let mut g_new = Geometry::new(&v.mesh.topology, &v.mesh.positions);
+            volume_drift.push(g_new.volume / v.reference_volume - 1.0);
+            if p.volume_correction {
+                let shift = (v.reference_volume - g_new.volume) / g_new.area;
+                for (x, nrm) in v.mesh.positions.iter_mut().zip(&g_new.vertex_normals) {
+                    *x += nrm * shift;
+                }
+                g_new = Geometry::new(&v.mesh.topology, &v.mesh.positions);
+            }
+            area_drift.push(g_new.area / v.reference_area - 1.0);
+            velocities.push(uk);
+            offset += nk;
+        }
+        for v in &self.state.vesicles {
+            let angle = min_angle(&v.mesh.topology, &v.mesh.positions);
+            if angle < p.guard.min_angle || !angle.is_finite() {
+                return Err(self.blow_up(format!(
+                    "mesh quality lost: smallest triangle angle {:.2}° is below guard.min_angle_degrees = {:.2}°",
+                    angle.to_degrees(),
+                    p.guard.min_angle.to_degrees()
+                )));
+            }
+        }
+        let min_gap = self.min_gap();
+        if min_gap < p.guard.min_gap {
+            return Err(self.blow_up(format!(
+                "the membranes came within {min_gap:.3e} a, below guard.min_gap = {:.3e} a",
+                p.guard.min_gap
+            )));
+        }
+        let close = self
+            .state
+            .vesicles
+            .iter()
+            .map(|v| 2.0 * v.geometry().mean_edge)
+            .fold(0.0, f64::max);
+        if min_gap < close && self.overlapping() {
+            return Err(self
+                .blow_up("the membranes overlap (a vertex of one lies inside the other)".into()));
+        }
+        self.state.step += 1;
+        self.state.time += p.dt;
+        timings.other = t3.elapsed().as_secs_f64();
+        Ok(StepReport {
+            step: self.state.step,
+            time: self.state.time,
+            velocities,
+            tension_iterations: stats.iterations,
+            tension_residual: stats.residual,
+            preconditioner_rebuilt: rebuilt,
+            area_drift,
+            volume_drift,
+            min_gap,
+            max_velocity,
+            timings,
+        })
+    }
+
+    fn build_preconditioner(&self, problem: &TensionProblem) -> Result<Preconditioner, SimError> {
+        Preconditioner::build(problem, self.params.tension.pin_mean).map_err(|source| {
+            SimError::Tension {
+                step: self.state.step + 1,
+                time: self.state.time,
+                source,
+            }
+        })
+    }
+
+    /// Smallest vertex–vertex distance between different membranes (a).
+    pub fn min_gap(&self) -> f64 {
+        min_gap(&self.state.vesicles)
+    }
+
+    fn overlapping(&self) -> bool {
+        overlapping(&self.state.vesicles)
+    }
+}
+
+/// Smallest vertex–vertex distance between different vesicles (a); infinite for one.
+pub fn min_gap(vesicles: &[Vesicle]) -> f64 {
+    let mut gap = f64::INFINITY;
+    for a in 0..vesicles.len() {
+        for b in a + 1..vesicles.len() {
+            for p in &vesicles[a].mesh.positions {
+                for q in &vesicles[b].mesh.positions {
+                    gap = gap.min((p - q).norm_squared());
+                }
+            }
+        }
+    }
+    gap.sqrt()
+}
+
+/// True if a vertex of one vesicle lies inside another (checked only for vertices within
+/// two mean edge lengths of the other membrane).
+pub fn overlapping(vesicles: &[Vesicle]) -> bool {
+    for a in 0..vesicles.len() {
+        for b in 0..vesicles.len() {
+            if a == b {
+                continue;
+            }
+            let gb = vesicles[b].geometry();
+            let reach = 2.0 * gb.mean_edge;
+            for p in &vesicles[a].mesh.positions {
+                let close = vesicles[b]
+                    .mesh
+                    .positions
+                    .iter()
+                    .any(|q| (p - q).norm() < reach);
+                if close
+                    && winding_number(&vesicles[b].mesh.topology, &vesicles[b].mesh.positions, *p)
+                        > 0.5
+                {
+                    return true;
+                }
+            }
+        }
+    }
+    false
+}
