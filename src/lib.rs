@@ -18,6 +18,7 @@ pub mod bending;
 pub mod cache;
 pub mod geometry;
 pub mod mesh;
+pub mod plot;
 pub mod run;
 pub mod scene;
 pub mod sim;

@@ -35,6 +35,8 @@ pub fn step_params(scene: &Scene) -> StepParams {
         },
         area_relaxation_time: s.area_relaxation_time,
         mesh_regularization: s.mesh_regularization,
+        contact_range: s.contact_range,
+        contact_strength: s.contact_strength,
         volume_correction: true,
         preconditioner_refresh: u64::from(s.preconditioner_refresh),
         preconditioner_iterations: 6,
@@ -126,8 +128,8 @@ pub struct PairSummary {
     pub wall_seconds: f64,
     /// Mean wall time per step (ms).
     pub step_ms_mean: f64,
-    /// Largest `|A/A⁰ − 1|` and `|V/V⁰ − 1|` of any vesicle over the run (volume measured
-    /// before each step's correction).
+    /// Largest `|A/A⁰ − 1|` and `|V/V⁰ − 1|` of any vesicle over the run, measured each
+    /// step before the projection back onto `A⁰`, `V⁰` (which leaves both below 1e-10).
     pub area_drift_max: f64,
     pub volume_drift_max: f64,
     /// Smallest vertex–vertex distance between the membranes over the run (a).

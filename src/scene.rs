@@ -247,6 +247,11 @@ pub struct Solver {
     pub mesh_regularization: f64,
     /// Near-singular quadrature within this many mean edge lengths of the other membrane, ≥ 0.
     pub near_field_edges: f64,
+    /// Range of the numerical contact repulsion between membranes, in mean edge lengths
+    /// (vertex pairs closer than this repel), ≥ 0; 0 disables it.
+    pub contact_range: f64,
+    /// Strength of the contact repulsion relative to the shear stress `Ca` (κ/a³), ≥ 0.
+    pub contact_strength: f64,
     /// Steps between rebuilds of the tension preconditioner, > 0.
     pub preconditioner_refresh: u32,
     /// Rayon threads; 0 = all cores.
@@ -260,8 +265,10 @@ impl Default for Solver {
             tension_tolerance: 1e-8,
             tension_max_iterations: 100,
             area_relaxation_time: 0.05,
-            mesh_regularization: 1.0,
+            mesh_regularization: 4.0,
             near_field_edges: 3.0,
+            contact_range: 1.0,
+            contact_strength: 50.0,
             preconditioner_refresh: 100,
             threads: 0,
         }
@@ -463,6 +470,12 @@ impl Scene {
         finite("solver.near_field_edges", s.near_field_edges, ">= 0", |v| {
             v >= 0.0
         })?;
+        finite("solver.contact_range", s.contact_range, ">= 0", |v| {
+            v >= 0.0
+        })?;
+        finite("solver.contact_strength", s.contact_strength, ">= 0", |v| {
+            v >= 0.0
+        })?;
         int(
             "solver.preconditioner_refresh",
             s.preconditioner_refresh.into(),
@@ -550,6 +563,8 @@ impl Scene {
         float("solver.area_relaxation_time", s.area_relaxation_time);
         float("solver.mesh_regularization", s.mesh_regularization);
         float("solver.near_field_edges", s.near_field_edges);
+        float("solver.contact_range", s.contact_range);
+        float("solver.contact_strength", s.contact_strength);
         let _ = writeln!(out, "vesicle.mesh_level={}", v.mesh_level);
         let _ = writeln!(out, "solver.bending_scheme={}", s.bending_scheme.as_str());
         let _ = writeln!(
@@ -1074,7 +1089,7 @@ mod tests {
         assert_ne!(with(&["vesicle.reduced_volume=0.9"]).relax_key(0), key);
         assert_ne!(with(&["time.dt=2e-4"]).relax_key(0), key);
         assert_ne!(with(&["flow.capillary=10"]).relax_key(0), key);
-        assert_ne!(with(&["solver.bending_scheme=julicher"]).relax_key(0), key);
+        assert_ne!(with(&["solver.bending_scheme=cotangent"]).relax_key(0), key);
         assert_ne!(with(&["relax.window_strain=3"]).relax_key(0), key);
         assert_eq!(with(&["pair.y0=1.5"]).relax_key(0), key);
         assert_eq!(with(&["solver.threads=4"]).relax_key(0), key);

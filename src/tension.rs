@@ -24,7 +24,8 @@ use rayon::prelude::*;
 /// Settings of the tension solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TensionOptions {
-    /// Stop when `‖M δ − b‖ ≤ tolerance · ‖b‖` (or `‖b‖` is below 1e-300).
+    /// Stop when `‖M δ − b‖ ≤ tolerance · max(‖b‖, scale)`, `scale` being the size of
+    /// the area rates the imposed flow alone would cause (see [`solve_increment`]).
     pub tolerance: f64,
     /// Total GMRES iterations allowed.
     pub max_iterations: usize,
@@ -200,11 +201,16 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Solves `M δ = D u₀ − target` for the tension increment δ; returns δ, the velocity
 /// correction `S_h Dᵀ δ` (so that `u = u₀ − correction`) and the statistics.
+///
+/// The residual is relative to `max(‖D u₀ − target‖, scale)`; pass as `scale` the norm
+/// of the area rates of the imposed flow, `‖D v∞‖` (0 without flow), so that a warm start
+/// is not held to a tolerance relative to its own, already small, residual.
 pub fn solve_increment(
     problem: &TensionProblem,
     precond: &Preconditioner,
     u0: &[Vec3],
     target: &[f64],
+    scale: f64,
     options: &TensionOptions,
 ) -> Result<(Vec<f64>, Vec<Vec3>, TensionStats), TensionError> {
     let n = problem.n();
@@ -212,7 +218,9 @@ pub fn solve_increment(
     problem.area_rates(u0, &mut b);
     b.iter_mut().zip(target).for_each(|(x, t)| *x -= t);
     problem.project(options.pin_mean, &mut b);
-    let b_norm = dot(&b, &b).sqrt();
+    // With a warm start b is only what changed since the last step; measure the
+    // residual against the natural size of the problem instead when that is larger.
+    let b_norm = dot(&b, &b).sqrt().max(scale);
     let mut delta = vec![0.0; n];
     let mut correction = vec![Vec3::zeros(); n];
     if b_norm < 1e-300 {

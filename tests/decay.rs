@@ -27,6 +27,8 @@ pub fn params(capillary: f64, dt: f64, bending: BendingScheme) -> StepParams {
         },
         area_relaxation_time: 0.05,
         mesh_regularization: 1.0,
+        contact_range: 0.0,
+        contact_strength: 0.0,
         volume_correction: true,
         preconditioner_refresh: 50,
         preconditioner_iterations: 6,

@@ -1,4 +1,5 @@
 //! Integration tests: one binary, one module per concept.
 mod common;
 mod decay;
+mod runs;
 mod stokes_sphere;

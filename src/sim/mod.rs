@@ -9,7 +9,7 @@
 pub mod relax;
 
 use crate::bending::{Bending, BendingScheme};
-use crate::geometry::{min_angle, winding_number, Geometry};
+use crate::geometry::{min_angle, point_triangle_distance, winding_number, Geometry};
 use crate::mesh::{Mesh, Vec3};
 use crate::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 use crate::tension::{
@@ -68,7 +68,12 @@ pub struct StepParams {
     pub area_relaxation_time: f64,
     /// Tangential mesh smoothing rate relative to `max(Ca, 1)`.
     pub mesh_regularization: f64,
-    /// Rescale each membrane along its normals every step to restore its volume.
+    /// Numerical contact repulsion: range in mean edge lengths (0 disables) and strength
+    /// relative to `max(Ca, 1)`; see [`contact_forces`].
+    pub contact_range: f64,
+    pub contact_strength: f64,
+    /// Project each membrane back onto its reference area and volume after every step
+    /// (see [`restore_area_and_volume`]).
     pub volume_correction: bool,
     /// Steps between rebuilds of the tension preconditioner (it is also rebuilt when a
     /// solve needs more than `preconditioner_iterations` iterations).
@@ -150,13 +155,16 @@ pub struct StepReport {
     pub tension_iterations: usize,
     pub tension_residual: f64,
     pub preconditioner_rebuilt: bool,
-    /// Relative drifts `A/A⁰ − 1`, `V/V⁰ − 1` per vesicle after the step (volume: before
-    /// the correction, i.e. what this step alone would have left).
+    /// Relative drifts `A/A⁰ − 1`, `V/V⁰ − 1` per vesicle that this step made, measured
+    /// before the projection back onto `A⁰`, `V⁰` (when that is on; after it both are
+    /// below 1e-10, so this is also the largest drift the membrane ever has).
     pub area_drift: Vec<f64>,
     pub volume_drift: Vec<f64>,
     /// Smallest vertex–vertex distance between membranes (a); infinite for one vesicle.
     pub min_gap: f64,
     pub max_velocity: f64,
+    /// Vertex pairs that felt the contact repulsion this step.
+    pub contact_pairs: usize,
     pub timings: StepTimings,
 }
 
@@ -192,6 +200,8 @@ pub struct Simulation {
     preconditioner: Option<Preconditioner>,
     steps_since_preconditioner: u64,
     self_quadrature: Vec<Option<SelfQuadrature>>,
+    /// GMRES iterations of the first solve after the last preconditioner rebuild.
+    iterations_after_rebuild: usize,
     /// Self-quadrature rebuilds so far (all membranes).
     pub quadrature_rebuilds: u64,
 }
@@ -213,6 +223,7 @@ impl Simulation {
             preconditioner: None,
             steps_since_preconditioner: 0,
             self_quadrature: vec![None; n],
+            iterations_after_rebuild: 0,
             quadrature_rebuilds: 0,
         }
     }
@@ -248,6 +259,17 @@ impl Simulation {
             b.energy_and_forces(&v.mesh.positions, 1.0, &mut f);
             forces.extend(f);
         }
+        let contact_pairs = if p.contact_range > 0.0 && self.state.vesicles.len() > 1 {
+            contact_forces(
+                &self.state.vesicles,
+                &geoms,
+                p.contact_range,
+                p.contact_strength * p.capillary.max(1.0),
+                &mut forces,
+            )
+        } else {
+            0
+        };
         timings.forces = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
@@ -310,6 +332,15 @@ impl Simulation {
         timings.stokes = t1.elapsed().as_secs_f64();
 
         let t2 = Instant::now();
+        let flow_scale = {
+            let shear: Vec<Vec3> = positions
+                .iter()
+                .map(|x| Vec3::new(p.capillary * x.y, 0.0, 0.0))
+                .collect();
+            let mut rates = vec![0.0; n];
+            problem.area_rates(&shear, &mut rates);
+            rates.iter().map(|r| r * r).sum::<f64>().sqrt()
+        };
         let mut rebuilt = false;
         if self.preconditioner.is_none()
             || self.steps_since_preconditioner >= p.preconditioner_refresh
@@ -318,7 +349,7 @@ impl Simulation {
             rebuilt = true;
         }
         let solved = match self.preconditioner.as_ref() {
-            Some(pc) => solve_increment(&problem, pc, &u0, &target, &p.tension),
+            Some(pc) => solve_increment(&problem, pc, &u0, &target, flow_scale, &p.tension),
             None => unreachable!("preconditioner built above"),
         };
         let (delta, correction, stats) = match solved {
@@ -327,7 +358,7 @@ impl Simulation {
                 // a stale preconditioner: rebuild once and retry
                 let pc = self.build_preconditioner(&problem)?;
                 rebuilt = true;
-                let r = solve_increment(&problem, &pc, &u0, &target, &p.tension);
+                let r = solve_increment(&problem, &pc, &u0, &target, flow_scale, &p.tension);
                 self.preconditioner = Some(pc);
                 r.map_err(|source| SimError::Tension {
                     step: self.state.step + 1,
@@ -345,8 +376,15 @@ impl Simulation {
         };
         if rebuilt {
             self.steps_since_preconditioner = 0;
-        } else if stats.iterations > p.preconditioner_iterations {
-            // converged, but slowly: refresh before the next step
+            self.iterations_after_rebuild = stats.iterations;
+        } else if stats.iterations
+            > p.preconditioner_iterations
+                .max(2 * self.iterations_after_rebuild)
+        {
+            // converged, but much more slowly than with a fresh preconditioner (the shape
+            // has changed): refresh before the next step. Iterations that a fresh
+            // block-diagonal preconditioner cannot remove (strong coupling between
+            // membranes) do not trigger this.
             self.steps_since_preconditioner = p.preconditioner_refresh;
         }
         self.steps_since_preconditioner += 1;
@@ -401,16 +439,13 @@ impl Simulation {
                 })
                 .collect();
             v.mesh.positions = new_pos;
-            let mut g_new = Geometry::new(&v.mesh.topology, &v.mesh.positions);
+            let g_new = Geometry::new(&v.mesh.topology, &v.mesh.positions);
             volume_drift.push(g_new.volume / v.reference_volume - 1.0);
-            if p.volume_correction {
-                let shift = (v.reference_volume - g_new.volume) / g_new.area;
-                for (x, nrm) in v.mesh.positions.iter_mut().zip(&g_new.vertex_normals) {
-                    *x += nrm * shift;
-                }
-                g_new = Geometry::new(&v.mesh.topology, &v.mesh.positions);
-            }
             area_drift.push(g_new.area / v.reference_area - 1.0);
+            if p.volume_correction {
+                // with an imposed mean tension the total area is free: fix the volume only
+                restore_area_and_volume(v, !p.tension.pin_mean);
+            }
             velocities.push(uk);
             offset += nk;
         }
@@ -437,9 +472,10 @@ impl Simulation {
             .iter()
             .map(|v| 2.0 * v.geometry().mean_edge)
             .fold(0.0, f64::max);
-        if min_gap < close && self.overlapping() {
-            return Err(self
-                .blow_up("the membranes overlap (a vertex of one lies inside the other)".into()));
+        if min_gap < close {
+            if let Some((i, a, b, depth)) = overlap(&self.state.vesicles) {
+                return Err(self.blow_up(format!("the membranes overlap: vertex {i} of vesicle {} lies {depth:.2e} a inside vesicle {} (vertex–vertex gap {min_gap:.3e} a)", a + 1, b + 1)));
+            }
         }
         self.state.step += 1;
         self.state.time += p.dt;
@@ -455,6 +491,7 @@ impl Simulation {
             volume_drift,
             min_gap,
             max_velocity,
+            contact_pairs,
             timings,
         })
     }
@@ -473,9 +510,101 @@ impl Simulation {
     pub fn min_gap(&self) -> f64 {
         min_gap(&self.state.vesicles)
     }
+}
 
-    fn overlapping(&self) -> bool {
-        overlapping(&self.state.vesicles)
+/// Adds a short-range repulsion between vertices of different membranes to `forces`
+/// (global numbering) and returns the number of interacting pairs. For vertices `i`, `j`
+/// at distance `d < d₀ = range · h` (h the larger mean edge length) the force density is
+/// `strength · (d₀/d − 1)²` (κ/a³) along `x_i − x_j`, applied with the mean dual area
+/// of the two vertices and opposite signs (no net force). It acts only where the gap is
+/// thinner than the mesh can resolve and keeps the membranes from crossing there.
+pub fn contact_forces(
+    vesicles: &[Vesicle],
+    geoms: &[Geometry],
+    range: f64,
+    strength: f64,
+    forces: &mut [Vec3],
+) -> usize {
+    let mut offsets = vec![0];
+    for v in vesicles {
+        offsets.push(offsets.last().copied().unwrap_or(0) + v.mesh.n_vertices());
+    }
+    let mut pairs = 0;
+    for a in 0..vesicles.len() {
+        for b in a + 1..vesicles.len() {
+            let d0 = range * geoms[a].mean_edge.max(geoms[b].mean_edge);
+            let d0sq = d0 * d0;
+            for (i, p) in vesicles[a].mesh.positions.iter().enumerate() {
+                for (j, q) in vesicles[b].mesh.positions.iter().enumerate() {
+                    let r = p - q;
+                    let dsq = r.norm_squared();
+                    if dsq >= d0sq || dsq == 0.0 {
+                        continue;
+                    }
+                    let d = dsq.sqrt();
+                    let density = strength * (d0 / d - 1.0).powi(2);
+                    let area = 0.5 * (geoms[a].vertex_areas[i] + geoms[b].vertex_areas[j]);
+                    let f = r * (density * area / d);
+                    forces[offsets[a] + i] += f;
+                    forces[offsets[b] + j] -= f;
+                    pairs += 1;
+                }
+            }
+        }
+    }
+    pairs
+}
+
+/// Moves the vertices of `v` by `α ∇V + β ∇A` (β = 0 unless `fix_area`), with α, β
+/// from the linearised conditions `A = A⁰`, `V = V⁰`; three Newton iterations bring both
+/// relative errors to round-off. Explicit steps with tangential mesh motion change the
+/// discrete area and volume slightly every step; this keeps them from accumulating.
+pub fn restore_area_and_volume(v: &mut Vesicle, fix_area: bool) {
+    let topo = v.mesh.topology.clone();
+    for _ in 0..3 {
+        let g = Geometry::new(&topo, &v.mesh.positions);
+        let da = if fix_area {
+            v.reference_area - g.area
+        } else {
+            0.0
+        };
+        let dv = v.reference_volume - g.volume;
+        if da.abs() < 1e-14 * v.reference_area && dv.abs() < 1e-14 * v.reference_volume {
+            break;
+        }
+        let n = v.mesh.n_vertices();
+        let mut grad_a = vec![Vec3::zeros(); n];
+        let mut grad_v = vec![Vec3::zeros(); n];
+        for (f, face) in topo.faces.iter().enumerate() {
+            for k in 0..3 {
+                grad_a[face[k]] += g.face_area_gradients[f][k];
+                grad_v[face[k]] += g.face_normals[f] * (g.face_areas[f] / 3.0);
+            }
+        }
+        let dot = |a: &[Vec3], b: &[Vec3]| a.iter().zip(b).map(|(x, y)| x.dot(y)).sum::<f64>();
+        let (vv, va, aa) = (
+            dot(&grad_v, &grad_v),
+            dot(&grad_v, &grad_a),
+            dot(&grad_a, &grad_a),
+        );
+        let det = vv * aa - va * va;
+        if !fix_area || det.abs() < 1e-14 * vv * aa {
+            // a sphere: ∇A ∥ ∇V, fix the volume only
+            let alpha = dv / vv;
+            v.mesh
+                .positions
+                .iter_mut()
+                .zip(&grad_v)
+                .for_each(|(x, g)| *x += g * alpha);
+            continue;
+        }
+        let alpha = (dv * aa - da * va) / det;
+        let beta = (da * vv - dv * va) / det;
+        v.mesh
+            .positions
+            .iter_mut()
+            .zip(grad_v.iter().zip(&grad_a))
+            .for_each(|(x, (gv, ga))| *x += gv * alpha + ga * beta);
     }
 }
 
@@ -494,30 +623,33 @@ pub fn min_gap(vesicles: &[Vesicle]) -> f64 {
     gap.sqrt()
 }
 
-/// True if a vertex of one vesicle lies inside another (checked only for vertices within
-/// two mean edge lengths of the other membrane).
-pub fn overlapping(vesicles: &[Vesicle]) -> bool {
+/// A vertex of one vesicle inside another: `(vertex, vesicle, other vesicle, depth in a)`.
+/// Only vertices within two mean edge lengths of the other membrane are checked.
+pub fn overlap(vesicles: &[Vesicle]) -> Option<(usize, usize, usize, f64)> {
     for a in 0..vesicles.len() {
         for b in 0..vesicles.len() {
             if a == b {
                 continue;
             }
-            let gb = vesicles[b].geometry();
-            let reach = 2.0 * gb.mean_edge;
-            for p in &vesicles[a].mesh.positions {
-                let close = vesicles[b]
-                    .mesh
-                    .positions
-                    .iter()
-                    .any(|q| (p - q).norm() < reach);
-                if close
-                    && winding_number(&vesicles[b].mesh.topology, &vesicles[b].mesh.positions, *p)
-                        > 0.5
-                {
-                    return true;
+            let (tb, pb) = (&vesicles[b].mesh.topology, &vesicles[b].mesh.positions);
+            let reach = 2.0 * vesicles[b].geometry().mean_edge;
+            for (i, p) in vesicles[a].mesh.positions.iter().enumerate() {
+                let close = pb.iter().any(|q| (p - q).norm() < reach);
+                if close && winding_number(tb, pb, *p) > 0.5 {
+                    let depth = tb
+                        .faces
+                        .iter()
+                        .map(|f| point_triangle_distance(*p, pb[f[0]], pb[f[1]], pb[f[2]]))
+                        .fold(f64::INFINITY, f64::min);
+                    return Some((i, a, b, depth));
                 }
             }
         }
     }
-    false
+    None
+}
+
+/// True if a vertex of one vesicle lies inside another (see [`overlap`]).
+pub fn overlapping(vesicles: &[Vesicle]) -> bool {
+    overlap(vesicles).is_some()
 }

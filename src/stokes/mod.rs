@@ -223,11 +223,11 @@ impl SingleLayer {
                     }
                     let reach = options.near_field_edges
                         * other.geometry.mean_edge.max(surf.geometry.mean_edge);
-                    let results: Vec<(Vec<Block>, usize)> =
-                        (0..surf.positions.len())
-                            .into_par_iter()
-                            .map(|i| near_blocks(surf.positions[i], other, reach, &rules))
-                            .collect();
+                    let bounds = FaceBounds::new(other);
+                    let results: Vec<(Vec<Block>, usize)> = (0..surf.positions.len())
+                        .into_par_iter()
+                        .map(|i| near_blocks(surf.positions[i], other, &bounds, reach, &rules))
+                        .collect();
                     for (i, (list, count)) in results.into_iter().enumerate() {
                         near_pairs += count;
                         cross_blocks[offsets[s] + i]
@@ -417,27 +417,60 @@ fn merge_blocks(into: &mut Vec<(usize, Matrix3<f64>)>, from: Vec<(usize, Matrix3
 fn near_blocks(
     x: Vec3,
     other: &SurfaceRef,
+    bounds: &FaceBounds,
     reach: f64,
     rules: &[Vec<TrianglePoint>],
 ) -> (Vec<(usize, Matrix3<f64>)>, usize) {
-    let g = other.geometry;
     let mut out: Vec<(usize, Matrix3<f64>)> = Vec::new();
-    // cheap reject: bounding sphere of the other surface
-    let radius = other
-        .positions
-        .iter()
-        .map(|p| (p - g.centroid).norm())
-        .fold(0.0, f64::max);
-    if (x - g.centroid).norm() > radius + reach {
+    if (x - bounds.centre).norm() > bounds.radius + reach {
         return (out, 0);
     }
     let mut count = 0;
-    for f in 0..other.topology.n_faces() {
+    for (f, (c, size)) in bounds.faces.iter().enumerate() {
+        let lim = size + reach;
+        if (x - c).norm_squared() > lim * lim {
+            continue;
+        }
         if face_block(x, other, f, reach, rules, &mut out) {
             count += 1;
         }
     }
     (out, count)
+}
+
+/// Bounding spheres of a surface and of each of its faces (centroid, circumradius about
+/// the centroid), for quick rejection in the near-field search.
+struct FaceBounds {
+    centre: Vec3,
+    radius: f64,
+    faces: Vec<(Vec3, f64)>,
+}
+
+impl FaceBounds {
+    fn new(surf: &SurfaceRef) -> Self {
+        let centre = surf.geometry.centroid;
+        let radius = surf
+            .positions
+            .iter()
+            .map(|p| (p - centre).norm())
+            .fold(0.0, f64::max);
+        let faces = surf
+            .topology
+            .faces
+            .iter()
+            .map(|face| {
+                let c = face.map(|v| surf.positions[v]);
+                let m = (c[0] + c[1] + c[2]) / 3.0;
+                let size = c.iter().map(|p| (p - m).norm()).fold(0.0, f64::max);
+                (m, size)
+            })
+            .collect();
+        Self {
+            centre,
+            radius,
+            faces,
+        }
+    }
 }
 
 /// Own-surface near-singular corrections for vertex `i` from the triangles touching its

@@ -1,0 +1,167 @@
+//! Reproduces the paper's interaction curve Δy(y0) (Gires et al. 2014, Fig. 4) at one Ca:
+//! pair runs from x0 = −10a to x_end = +10a at z0 = 0 for y0/R0 in a list, R0 being the
+//! relaxed vesicle's xy cross-section radius. Writes a CSV table, a JSON record of every
+//! run and an SVG chart beside the paper's empirical law (ξ = 0.92).
+//!
+//! cargo run --release --example interaction_curve -- --out docs/interaction_curve_ca50
+//! (extra scene overrides: --set vesicle.mesh_level=4 --set time.dt=5e-5 ...)
+
+use anyhow::{Context, Result};
+use std::io::Write;
+use vesipair::cache;
+use vesipair::mesh::Vec3;
+use vesipair::plot::{Chart, Series};
+use vesipair::run::{
+    check_no_overlap, initial_vesicle, place_pair, relax_settings, run_pair, step_params,
+    PairSummary,
+};
+use vesipair::scene::Scene;
+use vesipair::sim::relax::relax;
+use vesipair::sim::{Observer, State, StepReport};
+
+struct Quiet;
+impl Observer for Quiet {
+    fn observe(&mut self, _: &State, _: &StepReport) {}
+}
+
+/// The paper's empirical law Δy/R0 = ((y0/R0)⁴ + ξ)^{1/4} − y0/R0.
+fn law(y: f64, xi: f64) -> f64 {
+    (y.powi(4) + xi).powf(0.25) - y
+}
+
+fn main() -> Result<()> {
+    let mut out = String::from("docs/interaction_curve_ca50");
+    let mut sets: Vec<String> = Vec::new();
+    let mut values: Vec<f64> = vec![0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0];
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--out" => out = args.next().context("--out needs a path prefix")?,
+            "--set" => sets.push(args.next().context("--set needs key=value")?),
+            "--values" => {
+                values = args
+                    .next()
+                    .context("--values needs a comma list")?
+                    .split(',')
+                    .map(|v| v.trim().parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .context("--values: numbers y0/R0")?
+            }
+            other => anyhow::bail!(
+                "unknown argument {other}: use --out PREFIX, --set KEY=VALUE, --values a,b,c"
+            ),
+        }
+    }
+    let base = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
+    let dir = cache::default_dir();
+    let key = base.relax_key(0);
+    let level = base.vesicle(0).mesh_level;
+    let relaxed = match cache::load(&dir, &key, level) {
+        Some(o) => o,
+        None => {
+            eprintln!("relaxing the isolated vesicle ...");
+            let o = relax(
+                initial_vesicle(&base, 0)?,
+                step_params(&base),
+                &relax_settings(&base),
+                &mut Quiet,
+            )?;
+            cache::save(&dir, &key, level, &o)?;
+            o
+        }
+    };
+    let r0 = relaxed.cross_section_radius;
+    eprintln!(
+        "R0 = {r0:.4} a, ψ = {:.4} rad, Ca = {}, level {level}, dt = {}",
+        relaxed.inclination, base.flow.capillary, base.time.dt
+    );
+    let mut rows: Vec<(f64, PairSummary)> = Vec::new();
+    for &v in &values {
+        let mut scene = base.clone();
+        scene.pair.y0 = v * r0;
+        let state = place_pair(
+            &relaxed.vesicle,
+            &relaxed.vesicle,
+            Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
+        );
+        check_no_overlap(&state)?;
+        let s = run_pair(&scene, state, &mut Quiet, &|| true)
+            .with_context(|| format!("run at y0/R0 = {v}"))?;
+        eprintln!(
+            "y0/R0 = {v:4}: Δy/R0 = {:.5} (Δy = {:.5} a), {} steps, {:.0} s, min gap {:.3} a",
+            s.delta_y / r0,
+            s.delta_y,
+            s.steps,
+            s.wall_seconds,
+            s.min_gap
+        );
+        rows.push((v, s));
+    }
+    let mut csv = std::fs::File::create(format!("{out}.csv"))
+        .with_context(|| format!("cannot write {out}.csv"))?;
+    writeln!(csv, "y0_over_r0,y0,delta_y_over_r0,delta_y,delta_z,min_gap,steps,wall_seconds,area_drift_max,volume_drift_max,tension_iterations_mean,law_xi_0.92")?;
+    for (v, s) in &rows {
+        writeln!(
+            csv,
+            "{v},{:.6},{:.6},{:.6},{:.2e},{:.5},{},{:.1},{:.3e},{:.3e},{:.2},{:.6}",
+            s.y0,
+            s.delta_y / r0,
+            s.delta_y,
+            s.delta_z,
+            s.min_gap,
+            s.steps,
+            s.wall_seconds,
+            s.area_drift_max,
+            s.volume_drift_max,
+            s.tension_iterations_mean,
+            law(*v, 0.92)
+        )?;
+    }
+    let record = serde_json::json!({ "r0": r0, "inclination": relaxed.inclination, "period": relaxed.period, "overrides": sets, "runs": rows.iter().map(|(_, s)| s).collect::<Vec<_>>() });
+    std::fs::write(
+        format!("{out}.json"),
+        serde_json::to_string_pretty(&record)? + "\n",
+    )?;
+    let ymax = rows.iter().map(|(_, s)| s.delta_y / r0).fold(1.0, f64::max) * 1.1;
+    let xmax = values.iter().copied().fold(0.0, f64::max) * 1.05;
+    let chart = Chart {
+        title: format!(
+            "Interaction curve, Ca = {}, ν = {}, z0 = 0, x: −10a → +10a",
+            base.flow.capillary, base.vesicle.reduced_volume
+        ),
+        x_label: "y0 / R0".into(),
+        y_label: "Δy / R0".into(),
+        x_range: (0.0, xmax),
+        y_range: (0.0, ymax),
+        series: vec![
+            Series {
+                label: format!("vesipair (level {level}, dt = {})", base.time.dt),
+                points: rows.iter().map(|(v, s)| (*v, s.delta_y / r0)).collect(),
+                color: "#1f77b4".into(),
+                markers: true,
+                dashed: false,
+            },
+            Series {
+                label: "empirical law, ξ = 0.92".into(),
+                points: (0..=100)
+                    .map(|k| k as f64 * xmax / 100.0)
+                    .map(|y| (y, law(y, 0.92)))
+                    .collect(),
+                color: "#d62728".into(),
+                markers: false,
+                dashed: true,
+            },
+            Series {
+                label: "paper: Δy/R0 < 0.1 beyond 2.5".into(),
+                points: vec![(2.5, 0.1), (xmax, 0.1)],
+                color: "#999".into(),
+                markers: false,
+                dashed: true,
+            },
+        ],
+        notes: vec!["paper: Δy/R0 → about 1 as y0 → 0".into()],
+    };
+    std::fs::write(format!("{out}.svg"), chart.to_svg())?;
+    eprintln!("wrote {out}.csv, {out}.json, {out}.svg");
+    Ok(())
+}

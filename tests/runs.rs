@@ -1,0 +1,145 @@
+//! Whole-run behaviour on coarse meshes: determinism, the blow-up guard, relaxation,
+//! the command line's handling of bad input.
+use std::process::Command;
+use vesipair::mesh::Vec3;
+use vesipair::run::{initial_vesicle, place_pair, relax_settings, step_params};
+use vesipair::scene::Scene;
+use vesipair::sim::relax::relax;
+use vesipair::sim::{Observer, SimError, Simulation, State, StepReport};
+
+struct Quiet;
+impl Observer for Quiet {
+    fn observe(&mut self, _: &State, _: &StepReport) {}
+}
+
+fn coarse_scene(extra: &[&str]) -> Scene {
+    let mut set: Vec<String> = vec![
+        "vesicle.mesh_level=2".into(),
+        "pair.x0=-3".into(),
+        "pair.y0=0.6".into(),
+    ];
+    set.extend(extra.iter().map(|s| s.to_string()));
+    Scene::from_toml_str(Scene::DEFAULT_TOML, &set).expect("valid scene")
+}
+
+fn pair_sim(scene: &Scene) -> Simulation {
+    let v = initial_vesicle(scene, 0).expect("mesh");
+    let state = place_pair(
+        &v,
+        &v,
+        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
+    );
+    Simulation::new(state, step_params(scene))
+}
+
+#[test]
+fn same_scene_gives_bitwise_identical_runs() {
+    let scene = coarse_scene(&[]);
+    let run = || {
+        let mut sim = pair_sim(&scene);
+        for _ in 0..5 {
+            sim.step().expect("stable");
+        }
+        sim.state
+            .vesicles
+            .iter()
+            .flat_map(|v| {
+                v.mesh
+                    .positions
+                    .iter()
+                    .flat_map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])
+            })
+            .collect::<Vec<u64>>()
+    };
+    let (a, b) = (run(), run());
+    assert_eq!(a, b, "two runs of the same scene differ");
+}
+
+#[test]
+fn too_large_a_step_is_reported_as_blow_up_with_step_and_remedy() {
+    let scene = coarse_scene(&["time.dt=0.02"]);
+    let mut sim = pair_sim(&scene);
+    let mut failure = None;
+    for _ in 0..200 {
+        if let Err(e) = sim.step() {
+            failure = Some(e);
+            break;
+        }
+    }
+    let e = failure.expect("dt = 0.02 at level 2 must be detected as unstable");
+    let text = e.to_string();
+    println!("guard reported: {text}");
+    assert!(text.contains("step"), "{text}");
+    match e {
+        SimError::BlowUp { remedy, .. } => assert!(remedy.contains("time.dt")),
+        SimError::Tension { .. } => assert!(text.contains("reduce the time step")),
+        other => panic!("unexpected error {other}"),
+    }
+}
+
+#[test]
+fn relaxation_reaches_steady_tank_treading() {
+    let scene = coarse_scene(&["time.dt=2e-4"]);
+    let o = relax(
+        initial_vesicle(&scene, 0).expect("mesh"),
+        step_params(&scene),
+        &relax_settings(&scene),
+        &mut Quiet,
+    )
+    .expect("steady");
+    println!(
+        "L2 relaxation: ψ = {:.4} rad after strain {:.1}, period {:.4}, R0 = {:.4} a",
+        o.inclination, o.strain, o.period, o.cross_section_radius
+    );
+    // tank-treading vesicles at λ = 1 incline between 0 and 45° to the flow
+    assert!(
+        o.inclination > 0.1 && o.inclination < std::f64::consts::FRAC_PI_4,
+        "ψ = {}",
+        o.inclination
+    );
+    // the membrane goes round in about 4π/γ̇ (sphere: rotation at γ̇/2)
+    let sphere_period = 4.0 * std::f64::consts::PI / scene.flow.capillary;
+    assert!(
+        o.period > sphere_period && o.period < 2.0 * sphere_period,
+        "period {} vs sphere {}",
+        o.period,
+        sphere_period
+    );
+    let g = o.vesicle.geometry();
+    assert!((g.area / o.vesicle.reference_area - 1.0).abs() < 1e-4);
+}
+
+fn vesipair(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_vesipair"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_input_is_rejected_naming_field_value_and_range() {
+    for (set, field, value) in [
+        (
+            "vesicle.reduced_volume=1.2",
+            "vesicle.reduced_volume",
+            "1.2",
+        ),
+        ("flow.capillary=-1", "flow.capillary", "-1"),
+        ("time.dt=0", "time.dt", "0"),
+        ("vesicle.mesh_level=9", "vesicle.mesh_level", "9"),
+        ("pair.x0=0.1", "overlap", "pair.x0"),
+    ] {
+        let (ok, err) = vesipair(&["scene", "--set", set]);
+        println!("--set {set}: {}", err.trim());
+        assert!(!ok, "{set} must fail");
+        assert!(err.contains(field) && err.contains(value), "{set}: {err}");
+    }
+    let (ok, err) = vesipair(&["scene", "--set", "flow.shear=3"]);
+    assert!(!ok && err.contains("shear"), "{err}");
+    let (ok, err) = vesipair(&["run", "/nonexistent/scene.toml"]);
+    assert!(!ok && err.contains("/nonexistent/scene.toml"), "{err}");
+}
