@@ -138,6 +138,10 @@ pub struct PairSummary {
     pub min_gap_x: f64,
     pub tension_iterations_mean: f64,
     pub tension_residual_max: f64,
+    /// Steps in which the contact repulsion acted, and vertices moved by the last-resort
+    /// non-penetration step over the run (0 unless the gap closed below the mesh scale).
+    pub contact_steps: u64,
+    pub separations: u64,
     pub capillary: f64,
     pub dt: f64,
     pub mesh_levels: [u32; 2],
@@ -154,6 +158,8 @@ pub struct PairStats {
     pub min_gap_x: f64,
     pub iterations_total: u64,
     pub residual_max: f64,
+    pub contact_steps: u64,
+    pub separations: u64,
     pub last_r12: Vec3,
 }
 
@@ -178,6 +184,8 @@ impl Observer for PairStats {
         }
         self.iterations_total += report.tension_iterations as u64;
         self.residual_max = self.residual_max.max(report.tension_residual);
+        self.contact_steps += u64::from(report.contact_pairs > 0);
+        self.separations += report.separations as u64;
         self.last_r12 = r12;
     }
 }
@@ -261,6 +269,8 @@ pub fn run_pair(
         min_gap_x: stats.min_gap_x,
         tension_iterations_mean: stats.iterations_total as f64 / stats.steps.max(1) as f64,
         tension_residual_max: stats.residual_max,
+        contact_steps: stats.contact_steps,
+        separations: stats.separations,
         capillary: scene.flow.capillary,
         dt: scene.time.dt,
         mesh_levels: levels,

@@ -9,7 +9,9 @@
 pub mod relax;
 
 use crate::bending::{Bending, BendingScheme};
-use crate::geometry::{min_angle, point_triangle_distance, winding_number, Geometry};
+use crate::geometry::{
+    closest_point_barycentric, min_angle, point_triangle_distance, winding_number, Geometry,
+};
 use crate::mesh::{Mesh, Vec3};
 use crate::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 use crate::tension::{
@@ -163,8 +165,11 @@ pub struct StepReport {
     /// Smallest vertex–vertex distance between membranes (a); infinite for one vesicle.
     pub min_gap: f64,
     pub max_velocity: f64,
-    /// Vertex pairs that felt the contact repulsion this step.
+    /// Vertex–triangle pairs that felt the contact repulsion this step.
     pub contact_pairs: usize,
+    /// Vertices the last-resort non-penetration step moved (closer than
+    /// `0.2 · contact_range` mean edges to the other membrane): see [`separate_membranes`].
+    pub separations: usize,
     pub timings: StepTimings,
 }
 
@@ -449,6 +454,18 @@ impl Simulation {
             velocities.push(uk);
             offset += nk;
         }
+        let separations = if p.contact_range > 0.0 && self.state.vesicles.len() > 1 {
+            let h = geoms.iter().map(|g| g.mean_edge).fold(0.0, f64::max);
+            let moved = separate_membranes(&mut self.state.vesicles, 0.2 * p.contact_range * h);
+            if moved > 0 && p.volume_correction {
+                for v in &mut self.state.vesicles {
+                    restore_area_and_volume(v, !p.tension.pin_mean);
+                }
+            }
+            moved
+        } else {
+            0
+        };
         for v in &self.state.vesicles {
             let angle = min_angle(&v.mesh.topology, &v.mesh.positions);
             if angle < p.guard.min_angle || !angle.is_finite() {
@@ -492,6 +509,7 @@ impl Simulation {
             min_gap,
             max_velocity,
             contact_pairs,
+            separations,
             timings,
         })
     }
@@ -512,12 +530,14 @@ impl Simulation {
     }
 }
 
-/// Adds a short-range repulsion between vertices of different membranes to `forces`
-/// (global numbering) and returns the number of interacting pairs. For vertices `i`, `j`
-/// at distance `d < d₀ = range · h` (h the larger mean edge length) the force density is
-/// `strength · (d₀/d − 1)²` (κ/a³) along `x_i − x_j`, applied with the mean dual area
-/// of the two vertices and opposite signs (no net force). It acts only where the gap is
-/// thinner than the mesh can resolve and keeps the membranes from crossing there.
+/// Adds a short-range repulsion between membranes to `forces` (global numbering) and
+/// returns the number of interacting vertex–triangle pairs. A vertex `p` of one membrane
+/// at distance `d < d₀ = range · h` (h the larger mean edge length) from the closest
+/// point `c` of the other membrane feels the force density `strength · (d₀/d − 1)²`
+/// (κ/a³) along the other membrane's outward normal at `c` (so a vertex that has crossed
+/// is pushed back out), applied with its dual area; the opposite force goes to the
+/// triangle's corners by the barycentric weights of `c` (no net force). It acts only
+/// where the gap is thinner than the mesh resolves and keeps membranes from crossing.
 pub fn contact_forces(
     vesicles: &[Vesicle],
     geoms: &[Geometry],
@@ -531,28 +551,108 @@ pub fn contact_forces(
     }
     let mut pairs = 0;
     for a in 0..vesicles.len() {
-        for b in a + 1..vesicles.len() {
+        for b in 0..vesicles.len() {
+            if a == b {
+                continue;
+            }
             let d0 = range * geoms[a].mean_edge.max(geoms[b].mean_edge);
-            let d0sq = d0 * d0;
+            let (topo_b, pos_b) = (&vesicles[b].mesh.topology, &vesicles[b].mesh.positions);
+            let search = (d0 + 2.0 * geoms[b].mean_edge).powi(2);
             for (i, p) in vesicles[a].mesh.positions.iter().enumerate() {
-                for (j, q) in vesicles[b].mesh.positions.iter().enumerate() {
-                    let r = p - q;
-                    let dsq = r.norm_squared();
-                    if dsq >= d0sq || dsq == 0.0 {
-                        continue;
-                    }
-                    let d = dsq.sqrt();
-                    let density = strength * (d0 / d - 1.0).powi(2);
-                    let area = 0.5 * (geoms[a].vertex_areas[i] + geoms[b].vertex_areas[j]);
-                    let f = r * (density * area / d);
-                    forces[offsets[a] + i] += f;
-                    forces[offsets[b] + j] -= f;
-                    pairs += 1;
+                let Some((d, f, w)) = closest_point_on(pos_b, topo_b, *p, search) else {
+                    continue;
+                };
+                if d >= d0 {
+                    continue;
                 }
+                let normal = geoms[b].face_normals[f];
+                let density = strength * (d0 / d.max(1e-3 * d0) - 1.0).powi(2);
+                let force = normal * (density * geoms[a].vertex_areas[i]);
+                forces[offsets[a] + i] += force;
+                let face = topo_b.faces[f];
+                for k in 0..3 {
+                    forces[offsets[b] + face[k]] -= force * w[k];
+                }
+                pairs += 1;
             }
         }
     }
     pairs
+}
+
+/// Closest point of the membrane `(positions, topology)` to `p`, searched over the
+/// triangles around the nearest vertex and its neighbours, if that vertex is within
+/// `sqrt(search_sq)`: `(distance, triangle, barycentric weights)`.
+fn closest_point_on(
+    positions: &[Vec3],
+    topology: &crate::mesh::Topology,
+    p: Vec3,
+    search_sq: f64,
+) -> Option<(f64, usize, [f64; 3])> {
+    let (j, dsq) = positions
+        .iter()
+        .enumerate()
+        .map(|(j, q)| (j, (p - q).norm_squared()))
+        .fold((0, f64::INFINITY), |m, x| if x.1 < m.1 { x } else { m });
+    if dsq > search_sq {
+        return None;
+    }
+    let mut best: Option<(f64, usize, [f64; 3])> = None;
+    for &nb in std::iter::once(&j).chain(topology.neighbors(j)) {
+        for &f in topology.vertex_faces(nb) {
+            let c = topology.faces[f].map(|v| positions[v]);
+            let w = closest_point_barycentric(p, c[0], c[1], c[2]);
+            let d = (p - (c[0] * w[0] + c[1] * w[1] + c[2] * w[2])).norm();
+            if best.is_none_or(|b| d < b.0) {
+                best = Some((d, f, w));
+            }
+        }
+    }
+    best
+}
+
+/// Last-resort non-penetration: every vertex of one membrane closer than `min_distance`
+/// to the other membrane's surface, or behind it, is moved out along that surface's
+/// normal to `min_distance`, the nearby triangle moving back by the same amount (split
+/// evenly; the triangle's share by barycentric weights). Returns the number of vertices
+/// moved. The contact force should make this rare; the run summary counts it.
+pub fn separate_membranes(vesicles: &mut [Vesicle], min_distance: f64) -> usize {
+    let mut moved = 0;
+    for a in 0..vesicles.len() {
+        for b in 0..vesicles.len() {
+            if a == b {
+                continue;
+            }
+            let gb = vesicles[b].geometry();
+            let search = (min_distance + 2.0 * gb.mean_edge).powi(2);
+            for i in 0..vesicles[a].mesh.n_vertices() {
+                let p = vesicles[a].mesh.positions[i];
+                let Some((_, f, w)) = closest_point_on(
+                    &vesicles[b].mesh.positions,
+                    &vesicles[b].mesh.topology,
+                    p,
+                    search,
+                ) else {
+                    continue;
+                };
+                let face = vesicles[b].mesh.topology.faces[f];
+                let c = face.map(|v| vesicles[b].mesh.positions[v]);
+                let q = c[0] * w[0] + c[1] * w[1] + c[2] * w[2];
+                let n = (c[1] - c[0]).cross(&(c[2] - c[0])).normalize();
+                let signed = (p - q).dot(&n);
+                if signed >= min_distance {
+                    continue;
+                }
+                let push = 0.5 * (min_distance - signed);
+                vesicles[a].mesh.positions[i] += n * push;
+                for k in 0..3 {
+                    vesicles[b].mesh.positions[face[k]] -= n * (push * w[k]);
+                }
+                moved += 1;
+            }
+        }
+    }
+    moved
 }
 
 /// Moves the vertices of `v` by `α ∇V + β ∇A` (β = 0 unless `fix_area`), with α, β
