@@ -76,31 +76,54 @@ fn main() -> Result<()> {
         relaxed.inclination, base.flow.capillary, base.time.dt
     );
     let mut rows: Vec<(f64, PairSummary)> = Vec::new();
+    let mut failures: Vec<(f64, String)> = Vec::new();
     for &v in &values {
         let mut scene = base.clone();
         scene.pair.y0 = v * r0;
-        let state = place_pair(
-            &relaxed.vesicle,
-            &relaxed.vesicle,
-            Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
-        );
+        let r12 = Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0);
+        let state = place_pair(&relaxed.vesicle, &relaxed.vesicle, r12);
         check_no_overlap(&state)?;
-        let s = run_pair(&scene, state, &mut Quiet, &|| true)
-            .with_context(|| format!("run at y0/R0 = {v}"))?;
-        eprintln!(
-            "y0/R0 = {v:4}: Δy/R0 = {:.5} (Δy = {:.5} a), {} steps, {:.0} s, min gap {:.3} a",
-            s.delta_y / r0,
-            s.delta_y,
-            s.steps,
-            s.wall_seconds,
-            s.min_gap
-        );
-        rows.push((v, s));
+        match run_pair(&scene, state, &mut Quiet, &|| true) {
+            Ok(s) => {
+                eprintln!(
+                    "y0/R0 = {v:4}: Δy/R0 = {:.5} (Δy = {:.5} a), {} steps, {:.0} s, min gap {:.3} a",
+                    s.delta_y / r0,
+                    s.delta_y,
+                    s.steps,
+                    s.wall_seconds,
+                    s.min_gap
+                );
+                rows.push((v, s));
+                write_outputs(&out, &base, &relaxed, &sets, &values, &rows, &failures)?;
+            }
+            Err(e) => {
+                eprintln!("y0/R0 = {v:4}: FAILED: {e}");
+                failures.push((v, e.to_string()));
+                write_outputs(&out, &base, &relaxed, &sets, &values, &rows, &failures)?;
+            }
+        }
     }
+    eprintln!("wrote {out}.csv, {out}.json, {out}.svg");
+    Ok(())
+}
+
+/// Writes the CSV, JSON and SVG for the runs so far (called after every run, so an
+/// interrupted sweep keeps what it finished).
+fn write_outputs(
+    out: &str,
+    base: &Scene,
+    relaxed: &vesipair::sim::relax::RelaxOutcome,
+    sets: &[String],
+    values: &[f64],
+    rows: &[(f64, PairSummary)],
+    failures: &[(f64, String)],
+) -> Result<()> {
+    let r0 = relaxed.cross_section_radius;
+    let level = base.vesicle(0).mesh_level;
     let mut csv = std::fs::File::create(format!("{out}.csv"))
         .with_context(|| format!("cannot write {out}.csv"))?;
     writeln!(csv, "y0_over_r0,y0,delta_y_over_r0,delta_y,delta_z,min_gap,steps,wall_seconds,area_drift_max,volume_drift_max,tension_iterations_mean,law_xi_0.92")?;
-    for (v, s) in &rows {
+    for (v, s) in rows {
         writeln!(
             csv,
             "{v},{:.6},{:.6},{:.6},{:.2e},{:.5},{},{:.1},{:.3e},{:.3e},{:.2},{:.6}",
@@ -117,7 +140,15 @@ fn main() -> Result<()> {
             law(*v, 0.92)
         )?;
     }
-    let record = serde_json::json!({ "r0": r0, "inclination": relaxed.inclination, "period": relaxed.period, "overrides": sets, "runs": rows.iter().map(|(_, s)| s).collect::<Vec<_>>() });
+    for (v, e) in failures {
+        writeln!(csv, "{v},{:.6},,,,,,,,,,{:.6}", v * r0, law(*v, 0.92))?;
+        let _ = e;
+    }
+    let record = serde_json::json!({
+        "r0": r0, "inclination": relaxed.inclination, "period": relaxed.period, "overrides": sets,
+        "runs": rows.iter().map(|(_, s)| s).collect::<Vec<_>>(),
+        "failed": failures.iter().map(|(v, e)| serde_json::json!({"y0_over_r0": v, "error": e})).collect::<Vec<_>>(),
+    });
     std::fs::write(
         format!("{out}.json"),
         serde_json::to_string_pretty(&record)? + "\n",
@@ -159,9 +190,14 @@ fn main() -> Result<()> {
                 dashed: true,
             },
         ],
-        notes: vec!["paper: Δy/R0 → about 1 as y0 → 0".into()],
+        notes: std::iter::once("paper: Δy/R0 → about 1 as y0 → 0".to_string())
+            .chain(
+                failures
+                    .iter()
+                    .map(|(v, _)| format!("y0/R0 = {v}: run failed (see JSON)")),
+            )
+            .collect(),
     };
     std::fs::write(format!("{out}.svg"), chart.to_svg())?;
-    eprintln!("wrote {out}.csv, {out}.json, {out}.svg");
     Ok(())
 }

@@ -556,6 +556,9 @@ pub fn contact_forces(
                 continue;
             }
             let d0 = range * geoms[a].mean_edge.max(geoms[b].mean_edge);
+            if bounding_gap(&vesicles[a], &geoms[a], &vesicles[b], &geoms[b]) > d0 {
+                continue;
+            }
             let (topo_b, pos_b) = (&vesicles[b].mesh.topology, &vesicles[b].mesh.positions);
             let search = (d0 + 2.0 * geoms[b].mean_edge).powi(2);
             for (i, p) in vesicles[a].mesh.positions.iter().enumerate() {
@@ -578,6 +581,24 @@ pub fn contact_forces(
         }
     }
     pairs
+}
+
+/// Lower bound of the gap between two membranes from their bounding spheres about the
+/// centroids (a); negative when the spheres intersect.
+fn bounding_gap(a: &Vesicle, ga: &Geometry, b: &Vesicle, gb: &Geometry) -> f64 {
+    let ra = a
+        .mesh
+        .positions
+        .iter()
+        .map(|p| (p - ga.centroid).norm())
+        .fold(0.0, f64::max);
+    let rb = b
+        .mesh
+        .positions
+        .iter()
+        .map(|p| (p - gb.centroid).norm())
+        .fold(0.0, f64::max);
+    (ga.centroid - gb.centroid).norm() - ra - rb
 }
 
 /// Closest point of the membrane `(positions, topology)` to `p`, searched over the
@@ -708,11 +729,21 @@ pub fn restore_area_and_volume(v: &mut Vesicle, fix_area: bool) {
     }
 }
 
-/// Smallest vertex–vertex distance between different vesicles (a); infinite for one.
+/// Smallest vertex–vertex distance between different vesicles (a); infinite for one. While the
+/// bounding spheres about the centroids are more than 1 a apart, their separation (a lower
+/// bound of the gap) is returned instead of the O(N²) search.
 pub fn min_gap(vesicles: &[Vesicle]) -> f64 {
     let mut gap = f64::INFINITY;
     for a in 0..vesicles.len() {
         for b in a + 1..vesicles.len() {
+            let (ga, gb) = (vesicles[a].geometry(), vesicles[b].geometry());
+            let bound = bounding_gap(&vesicles[a], &ga, &vesicles[b], &gb);
+            if bound > 1.0 {
+                // far apart: the bounding spheres are more than 1 a apart, so is the
+                // gap; report that lower bound and skip the O(N²) search
+                gap = gap.min(bound * bound);
+                continue;
+            }
             for p in &vesicles[a].mesh.positions {
                 for q in &vesicles[b].mesh.positions {
                     gap = gap.min((p - q).norm_squared());
