@@ -265,7 +265,7 @@ impl Default for Solver {
             tension_tolerance: 1e-8,
             tension_max_iterations: 100,
             area_relaxation_time: 0.05,
-            mesh_regularization: 4.0,
+            mesh_regularization: 0.0,
             near_field_edges: 3.0,
             contact_range: 1.0,
             contact_strength: 50.0,
