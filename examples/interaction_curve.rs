@@ -11,18 +11,10 @@ use std::io::Write;
 use vesipair::cache;
 use vesipair::mesh::Vec3;
 use vesipair::plot::{Chart, Series};
-use vesipair::run::{
-    check_no_overlap, initial_vesicle, place_pair, relax_settings, run_pair, step_params,
-    PairSummary,
-};
+use vesipair::run::{check_no_overlap, place_pair, run_pair, PairSummary};
 use vesipair::scene::Scene;
-use vesipair::sim::relax::relax;
-use vesipair::sim::{Observer, State, StepReport};
 
-struct Quiet;
-impl Observer for Quiet {
-    fn observe(&mut self, _: &State, _: &StepReport) {}
-}
+use vesipair::sim::Silent;
 
 /// The paper's empirical law Δy/R0 = ((y0/R0)⁴ + ξ)^{1/4} − y0/R0.
 fn law(y: f64, xi: f64) -> f64 {
@@ -53,23 +45,8 @@ fn main() -> Result<()> {
         }
     }
     let base = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let dir = cache::default_dir();
-    let key = base.relax_key(0);
+    let (relaxed, _) = cache::load_or_relax(&cache::default_dir(), &base, 0, false, &mut Silent)?;
     let level = base.vesicle(0).mesh_level;
-    let relaxed = match cache::load(&dir, &key, level) {
-        Some(o) => o,
-        None => {
-            eprintln!("relaxing the isolated vesicle ...");
-            let o = relax(
-                initial_vesicle(&base, 0)?,
-                step_params(&base),
-                &relax_settings(&base),
-                &mut Quiet,
-            )?;
-            cache::save(&dir, &key, level, &o)?;
-            o
-        }
-    };
     let r0 = relaxed.cross_section_radius;
     eprintln!(
         "R0 = {r0:.4} a, ψ = {:.4} rad, Ca = {}, level {level}, dt = {}",
@@ -83,7 +60,7 @@ fn main() -> Result<()> {
         let r12 = Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0);
         let state = place_pair(&relaxed.vesicle, &relaxed.vesicle, r12);
         check_no_overlap(&state)?;
-        match run_pair(&scene, state, &mut Quiet, &|| true) {
+        match run_pair(&scene, state, &mut Silent, &|| true) {
             Ok(s) => {
                 eprintln!(
                     "y0/R0 = {v:4}: Δy/R0 = {:.5} (Δy = {:.5} a), {} steps, {:.0} s, min gap {:.3} a",

@@ -5,10 +5,10 @@
 use anyhow::{Context, Result};
 use vesipair::cache;
 use vesipair::mesh::Vec3;
-use vesipair::run::{initial_vesicle, place_pair, relax_settings, run_pair, step_params};
+use vesipair::run::{place_pair, run_pair};
 use vesipair::scene::Scene;
-use vesipair::sim::relax::relax;
-use vesipair::sim::{Observer, State, StepReport};
+
+use vesipair::sim::{Observer, Silent, State, StepReport};
 
 struct Trace {
     every: u64,
@@ -44,11 +44,6 @@ impl Observer for Trace {
     }
 }
 
-struct Quiet;
-impl Observer for Quiet {
-    fn observe(&mut self, _: &State, _: &StepReport) {}
-}
-
 fn main() -> Result<()> {
     let mut every = 100;
     let mut sets = Vec::new();
@@ -61,21 +56,7 @@ fn main() -> Result<()> {
         }
     }
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let dir = cache::default_dir();
-    let (key, level) = (scene.relax_key(0), scene.vesicle(0).mesh_level);
-    let relaxed = match cache::load(&dir, &key, level) {
-        Some(o) => o,
-        None => {
-            let o = relax(
-                initial_vesicle(&scene, 0)?,
-                step_params(&scene),
-                &relax_settings(&scene),
-                &mut Quiet,
-            )?;
-            cache::save(&dir, &key, level, &o)?;
-            o
-        }
-    };
+    let (relaxed, _) = cache::load_or_relax(&cache::default_dir(), &scene, 0, false, &mut Silent)?;
     let state = place_pair(
         &relaxed.vesicle,
         &relaxed.vesicle,

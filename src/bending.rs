@@ -62,7 +62,7 @@ impl Bending {
                 let third = |f: &[usize; 3], i: usize, j: usize| -> usize {
                     *f.iter()
                         .find(|&&v| v != i && v != j)
-                        .expect("degenerate face")
+                        .expect("Topology::from_faces rejects faces with a repeated vertex")
                 };
                 let mut hinges = Vec::with_capacity(topology.edges.len());
                 for (e, &[i, j]) in topology.edges.iter().enumerate() {

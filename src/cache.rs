@@ -2,13 +2,16 @@
 //! on (`Scene::relax_key`). One JSON file per key; a corrupt or mismatched entry is
 //! treated as absent and recomputed.
 
-use crate::mesh::{icosphere, Vec3};
-use crate::sim::relax::RelaxOutcome;
-use crate::sim::Vesicle;
+use crate::mesh::{icosphere, MeshError, Vec3};
+use crate::run::{initial_vesicle, relax_settings, step_params};
+use crate::scene::Scene;
+use crate::sim::relax::{relax, RelaxError, RelaxOutcome};
+use crate::sim::{Observer, Vesicle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Cache errors (writing only: reading failures mean "not cached").
+/// Cache errors (writing, or computing a missing entry: reading failures mean "not
+/// cached").
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum CacheError {
@@ -17,6 +20,49 @@ pub enum CacheError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("initial shape of vesicle {vesicle}: {source}")]
+    Mesh { vesicle: usize, source: MeshError },
+    #[error("relaxing vesicle {vesicle}: {source}")]
+    Relax { vesicle: usize, source: RelaxError },
+}
+
+/// Where [`load_or_relax`] found its result.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Provenance {
+    /// Read from this cache file.
+    Cached(PathBuf),
+    /// Computed now and stored in this cache file.
+    Computed(PathBuf),
+}
+
+/// The steady single vesicle `index` (0 or 1) of `scene`: from the cache in `dir` unless
+/// `force`, else relaxed (every step shown to `observer`) and stored.
+pub fn load_or_relax(
+    dir: &Path,
+    scene: &Scene,
+    index: usize,
+    force: bool,
+    observer: &mut dyn Observer,
+) -> Result<(RelaxOutcome, Provenance), CacheError> {
+    let key = scene.relax_key(index);
+    let level = scene.vesicle(index).mesh_level;
+    if !force {
+        if let Some(hit) = load(dir, &key, level) {
+            return Ok((hit, Provenance::Cached(path(dir, &key))));
+        }
+    }
+    let vesicle = index + 1;
+    let initial =
+        initial_vesicle(scene, index).map_err(|source| CacheError::Mesh { vesicle, source })?;
+    let outcome = relax(
+        initial,
+        step_params(scene),
+        &relax_settings(scene),
+        observer,
+    )
+    .map_err(|source| CacheError::Relax { vesicle, source })?;
+    let stored = save(dir, &key, level, &outcome)?;
+    Ok((outcome, Provenance::Computed(stored)))
 }
 
 #[derive(Serialize, Deserialize)]

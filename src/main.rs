@@ -7,11 +7,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vesipair::cache;
 use vesipair::mesh::Vec3;
-use vesipair::run::{
-    check_no_overlap, initial_vesicle, place_pair, relax_settings, run_pair, step_params,
-};
+use vesipair::run::{check_no_overlap, initial_vesicle, place_pair, run_pair, step_params};
 use vesipair::scene::Scene;
-use vesipair::sim::relax::{relax, RelaxOutcome};
+use vesipair::sim::relax::RelaxOutcome;
 use vesipair::sim::{Observer, Simulation, State, StepReport, StepTimings};
 use vesipair::stokes::kernel::{stokeslet_sum, Soa};
 
@@ -139,40 +137,29 @@ impl Observer for RelaxProgress {
 /// Relaxed vesicle `index` (0/1): from the cache if present, else computed and cached.
 fn relaxed(scene: &Scene, index: usize, args: &SceneArgs, force: bool) -> Result<RelaxOutcome> {
     let dir = args.cache_dir.clone().unwrap_or_else(cache::default_dir);
-    let key = scene.relax_key(index);
-    let level = scene.vesicle(index).mesh_level;
-    if !force {
-        if let Some(hit) = cache::load(&dir, &key, level) {
-            if !args.quiet {
-                eprintln!(
-                    "vesicle {}: relaxed shape from cache {}",
-                    index + 1,
-                    dir.join(format!("relax-{key}.json")).display()
-                );
-            }
-            return Ok(hit);
-        }
-    }
-    let initial = initial_vesicle(scene, index)?;
     let params = step_params(scene);
-    let settings = relax_settings(scene);
-    let max = (settings.max_strain * 10.0) as u64;
+    let max = (scene.relax.max_strain * 10.0) as u64;
     let mut progress = RelaxProgress {
         bar: bar(args.quiet, max, &format!("relax vesicle {} [{{elapsed_precise}}] [{{bar:30}}] strain {{pos}}/{{len}} (×0.1) ETA {{eta}} {{msg}}", index + 1)),
         strain_per_step: params.capillary * params.dt,
     };
-    let outcome = relax(initial, params, &settings, &mut progress)
-        .with_context(|| format!("relaxing vesicle {}", index + 1))?;
+    let (outcome, provenance) = cache::load_or_relax(&dir, scene, index, force, &mut progress)?;
     progress.bar.finish_and_clear();
-    let path = cache::save(&dir, &key, level, &outcome)?;
     if !args.quiet {
-        eprintln!(
-            "vesicle {}: relaxed in {} steps (strain {:.1}); cached at {}",
-            index + 1,
-            outcome.steps,
-            outcome.strain,
-            path.display()
-        );
+        match provenance {
+            cache::Provenance::Cached(path) => eprintln!(
+                "vesicle {}: relaxed shape from cache {}",
+                index + 1,
+                path.display()
+            ),
+            cache::Provenance::Computed(path) => eprintln!(
+                "vesicle {}: relaxed in {} steps (strain {:.1}); cached at {}",
+                index + 1,
+                outcome.steps,
+                outcome.strain,
+                path.display()
+            ),
+        }
     }
     Ok(outcome)
 }

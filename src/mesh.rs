@@ -51,6 +51,8 @@ pub enum MeshError {
         vertex: usize,
         n_vertices: usize,
     },
+    #[error("face {face} repeats a vertex: {vertices:?}")]
+    DegenerateFace { face: usize, vertices: [usize; 3] },
 }
 
 impl Topology {
@@ -66,6 +68,12 @@ impl Topology {
                         n_vertices,
                     });
                 }
+            }
+            if face[0] == face[1] || face[1] == face[2] || face[0] == face[2] {
+                return Err(MeshError::DegenerateFace {
+                    face: f,
+                    vertices: *face,
+                });
             }
         }
         // directed half-edge -> face
@@ -332,6 +340,18 @@ mod tests {
         }
         let (l, s) = prolate_semi_axes(0.95, 1.0);
         assert!((l - 1.3575).abs() < 1e-3 && (s - 0.8583).abs() < 1e-3);
+    }
+
+    #[test]
+    fn rejects_degenerate_faces() {
+        let err = Topology::from_faces(vec![[0, 0, 1]], 2).unwrap_err();
+        assert_eq!(
+            err,
+            MeshError::DegenerateFace {
+                face: 0,
+                vertices: [0, 0, 1]
+            }
+        );
     }
 
     #[test]

@@ -288,12 +288,7 @@ pub struct Guard {
     pub min_gap: f64,
 }
 
-impl Guard {
-    /// The velocity magnitude limit `max_velocity · (1 + Ca)` for capillary number `ca`.
-    pub fn velocity_limit(&self, ca: f64) -> f64 {
-        self.max_velocity * (1.0 + ca)
-    }
-}
+impl Guard {}
 
 impl Default for Guard {
     fn default() -> Self {
@@ -521,11 +516,6 @@ impl Scene {
     pub fn semi_axes(&self, index: usize) -> (f64, f64) {
         let v = self.vesicle(index);
         mesh::prolate_semi_axes(v.reduced_volume, v.radius)
-    }
-
-    /// The shear rate in solver units (γ̇ = Ca).
-    pub fn shear_rate(&self) -> f64 {
-        self.flow.capillary
     }
 
     /// The full resolved scene as TOML (parses back to an equal scene).
@@ -859,7 +849,6 @@ mod tests {
         )
         .unwrap();
         assert_eq!(s.flow.capillary, 10.0);
-        assert_eq!(s.shear_rate(), 10.0);
         assert_eq!(s.vesicle.mesh_level, 4);
         assert_eq!(s.pair.y0, 1.0);
         assert_eq!(s.pair.x0, -12.5);

@@ -5,12 +5,7 @@ use vesipair::mesh::Vec3;
 use vesipair::run::{initial_vesicle, place_pair, relax_settings, step_params};
 use vesipair::scene::Scene;
 use vesipair::sim::relax::relax;
-use vesipair::sim::{Observer, SimError, Simulation, State, StepReport};
-
-struct Quiet;
-impl Observer for Quiet {
-    fn observe(&mut self, _: &State, _: &StepReport) {}
-}
+use vesipair::sim::{Silent, SimError, Simulation};
 
 fn coarse_scene(extra: &[&str]) -> Scene {
     let mut set: Vec<String> = vec![
@@ -84,7 +79,7 @@ fn relaxation_reaches_steady_tank_treading() {
         initial_vesicle(&scene, 0).expect("mesh"),
         step_params(&scene),
         &relax_settings(&scene),
-        &mut Quiet,
+        &mut Silent,
     )
     .expect("steady");
     println!(

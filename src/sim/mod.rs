@@ -197,6 +197,13 @@ pub trait Observer {
     fn observe(&mut self, state: &State, report: &StepReport);
 }
 
+/// An observer that ignores every step.
+pub struct Silent;
+
+impl Observer for Silent {
+    fn observe(&mut self, _: &State, _: &StepReport) {}
+}
+
 /// Integrates a [`State`] in time.
 pub struct Simulation {
     pub state: State,
@@ -586,19 +593,14 @@ pub fn contact_forces(
 /// Lower bound of the gap between two membranes from their bounding spheres about the
 /// centroids (a); negative when the spheres intersect.
 fn bounding_gap(a: &Vesicle, ga: &Geometry, b: &Vesicle, gb: &Geometry) -> f64 {
-    let ra = a
-        .mesh
-        .positions
-        .iter()
-        .map(|p| (p - ga.centroid).norm())
-        .fold(0.0, f64::max);
-    let rb = b
-        .mesh
-        .positions
-        .iter()
-        .map(|p| (p - gb.centroid).norm())
-        .fold(0.0, f64::max);
-    (ga.centroid - gb.centroid).norm() - ra - rb
+    let radius = |v: &Vesicle, g: &Geometry| {
+        v.mesh
+            .positions
+            .iter()
+            .map(|p| (p - g.centroid).norm())
+            .fold(0.0, f64::max)
+    };
+    (ga.centroid - gb.centroid).norm() - radius(a, ga) - radius(b, gb)
 }
 
 /// Closest point of the membrane `(positions, topology)` to `p`, searched over the

@@ -287,19 +287,6 @@ impl SingleLayer {
         self.subtract_normal(forces, out);
     }
 
-    /// Velocity on surface `s` induced by forces on surface `s` only (local indices), with
-    /// all own-surface corrections: the self block of the operator.
-    pub fn apply_own(&self, s: usize, forces: &[Vec3], out: &mut [Vec3]) {
-        self.apply_own_uncorrected(s, forces, out);
-        if self.subtract {
-            let off = self.offsets[s];
-            for (i, o) in out.iter_mut().enumerate() {
-                let g = off + i;
-                *o -= self.normal_residual[g] * (forces[i].dot(&self.normals[g]) / self.areas[g]);
-            }
-        }
-    }
-
     /// Self block applied to forces supported on a few vertices `support` (local index,
     /// force), for every target of surface `s`: cost O(N · |support|).
     pub fn apply_own_sparse(&self, s: usize, support: &[(usize, Vec3)], out: &mut [Vec3]) {
@@ -324,26 +311,6 @@ impl SingleLayer {
             if self.subtract {
                 let g = off + i;
                 v -= self.normal_residual[g] * (dense[i].dot(&self.normals[g]) / self.areas[g]);
-            }
-            *o = v;
-        }
-    }
-
-    fn apply_own_uncorrected(&self, s: usize, forces: &[Vec3], out: &mut [Vec3]) {
-        let r = self.range(s);
-        let p = Soa {
-            x: self.points.x[r.clone()].to_vec(),
-            y: self.points.y[r.clone()].to_vec(),
-            z: self.points.z[r.clone()].to_vec(),
-        };
-        let f = Soa::from_vec3(forces);
-        let mut u = Soa::zeros(forces.len());
-        stokeslet_sum(&p, &p, &f, &mut u);
-        let off = r.start;
-        for (i, o) in out.iter_mut().enumerate() {
-            let mut v = u.get(i);
-            for (j, b) in &self.own_blocks[off + i] {
-                v += b * forces[j - off];
             }
             *o = v;
         }
