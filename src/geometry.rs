@@ -57,10 +57,9 @@ impl Geometry {
                 vertex_areas[v] += area / 3.0;
                 vertex_normals[v] += cross;
             }
-            let v6 = a.dot(&b.cross(&c));
-            volume += v6 / 6.0;
-            // centroid of the tetrahedron (0, a, b, c) is (a + b + c)/4
-            moment += (a + b + c) * (v6 / 24.0);
+            let (v, m) = tetrahedron_volume_and_moment(a, b, c);
+            volume += v;
+            moment += m;
         }
         for n in &mut vertex_normals {
             *n = n.normalize();
@@ -117,6 +116,48 @@ impl Geometry {
             for k in 0..3 {
                 out[face[k]] += grads[k] * mean;
             }
+        }
+    }
+}
+
+/// Signed volume of the tetrahedron `(0, a, b, c)`, `V = a · (b × c) / 6` (a³), and its
+/// first moment `V (a + b + c)/4` (a⁴): summed over the faces they give the enclosed
+/// volume and, divided by it, the volume centroid.
+fn tetrahedron_volume_and_moment(a: Vec3, b: Vec3, c: Vec3) -> (f64, Vec3) {
+    let v6 = a.dot(&b.cross(&c));
+    (v6 / 6.0, (a + b + c) * (v6 / 24.0))
+}
+
+/// Area, enclosed volume and volume centroid of a membrane: the part of [`Geometry`]
+/// that a recorder or a centroid needs, without its per-face and per-vertex arrays.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moments {
+    /// `A = Σ_f A_f` (a²).
+    pub area: f64,
+    /// `V = Σ_f (x_0 · (x_1 × x_2)) / 6` (a³).
+    pub volume: f64,
+    /// Volume centroid (a).
+    pub centroid: Vec3,
+}
+
+impl Moments {
+    /// The same sums, in the same order, as [`Geometry::new`]: the results are bitwise
+    /// equal to its `area`, `volume` and `centroid`.
+    pub fn new(topology: &Topology, positions: &[Vec3]) -> Self {
+        let mut area = 0.0;
+        let mut volume = 0.0;
+        let mut moment = Vec3::zeros();
+        for face in &topology.faces {
+            let [a, b, c] = face.map(|i| positions[i]);
+            area += 0.5 * (b - a).cross(&(c - a)).norm();
+            let (v, m) = tetrahedron_volume_and_moment(a, b, c);
+            volume += v;
+            moment += m;
+        }
+        Moments {
+            area,
+            volume,
+            centroid: moment / volume,
         }
     }
 }
@@ -305,6 +346,23 @@ pub fn winding_number(topology: &Topology, positions: &[Vec3], p: Vec3) -> f64 {
 mod tests {
     use super::*;
     use crate::mesh::{ellipsoid, icosphere};
+
+    #[test]
+    fn moments_are_bitwise_those_of_the_full_geometry() {
+        let mesh = icosphere(3).unwrap();
+        let positions: Vec<Vec3> = mesh
+            .positions
+            .iter()
+            .map(|p| Vec3::new(1.3 * p.x + 0.2, 0.8 * p.y - 0.1 * p.x * p.z, p.z + 0.05))
+            .collect();
+        let g = Geometry::new(&mesh.topology, &positions);
+        let m = Moments::new(&mesh.topology, &positions);
+        assert_eq!(m.area.to_bits(), g.area.to_bits());
+        assert_eq!(m.volume.to_bits(), g.volume.to_bits());
+        for k in 0..3 {
+            assert_eq!(m.centroid[k].to_bits(), g.centroid[k].to_bits());
+        }
+    }
 
     #[test]
     fn level3_sphere_area_and_volume_deficits_match_reference() {

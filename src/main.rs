@@ -674,6 +674,14 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
         rec.plain_ms, rec.recorded_ms, scene.record.viz_every, rec.overhead_percent
     );
     println!(
+        "    {} pairs of identical {}-step blocks: median {:+.1} %, range {:+.1} .. {:+.1} %",
+        rec.pairs,
+        BENCH_BLOCK,
+        rec.overhead_median_percent,
+        rec.overhead_range_percent.0,
+        rec.overhead_range_percent.1
+    );
+    println!(
         "  log: {:.1} kB/step on disk ({:.1} kB/step of messages, zstd level {}); writer thread busy {:.2} ms/step, {:.0} MB/s of messages",
         rec.file_bytes_per_step / 1e3,
         rec.payload_bytes_per_step / 1e3,
@@ -682,7 +690,14 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
         rec.writer_mb_per_s
     );
     println!(
-        "  recorder on the solver's thread: {:.3} ms/step building and queueing messages; final wait for the writer {:.1} ms",
+        "  recorder CPU per step: {:.3} ms on the solver's thread + {:.3} ms on the writer thread = {:.1} % of {} cores over a plain step",
+        rec.observe_cpu_ms,
+        rec.writer_cpu_ms,
+        100.0 * (rec.observe_cpu_ms + rec.writer_cpu_ms) / (threads as f64 * rec.plain_ms),
+        threads
+    );
+    println!(
+        "  recorder wall time on the solver's thread: {:.3} ms/step building and queueing messages; final wait for the writer {:.1} ms",
         rec.observe_ms, rec.finish_ms
     );
     for (topic, kb, count) in &rec.topics {
@@ -698,6 +713,11 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
             "recording": {
                 "plain_step_ms": rec.plain_ms, "recorded_step_ms": rec.recorded_ms,
                 "overhead_percent": rec.overhead_percent,
+                "overhead_median_percent": rec.overhead_median_percent,
+                "overhead_range_percent": [rec.overhead_range_percent.0, rec.overhead_range_percent.1],
+                "block_pairs": rec.pairs, "block_steps": BENCH_BLOCK,
+                "writer_cpu_ms_per_step": rec.writer_cpu_ms,
+                "observe_cpu_ms_per_step": rec.observe_cpu_ms,
                 "file_bytes_per_step": rec.file_bytes_per_step,
                 "payload_bytes_per_step": rec.payload_bytes_per_step,
                 "writer_busy_ms_per_step": rec.writer_busy_ms_per_step,
@@ -713,36 +733,44 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
     Ok(())
 }
 
-/// What recording costs, measured in one process: `steps` plain steps, `steps` recorded
-/// steps (including the wait for the writer to finish the file), `steps` plain steps
-/// again; the plain figure is the mean of the two plain phases, cancelling slow drift.
+/// What recording costs, measured in one process by pairs of blocks of [`BENCH_BLOCK`]
+/// steps that do exactly the same work: both blocks of a pair start from the same state
+/// with the solver caches reset (as at a checkpoint), so they take bitwise the same steps,
+/// preconditioner and quadrature rebuilds included; one is plain, one recorded
+/// (alternating which comes first). A recorded block ends only when the writer thread has
+/// taken in all its messages, so none of its work spills into the next block; finishing
+/// the file is timed apart.
 struct RecordingBench {
     plain_ms: f64,
     recorded_ms: f64,
+    /// `Σ recorded / Σ plain − 1` over all pairs (%), and the median, smallest and largest
+    /// of the pairs' own ratios.
     overhead_percent: f64,
+    overhead_median_percent: f64,
+    overhead_range_percent: (f64, f64),
+    pairs: usize,
     file_bytes_per_step: f64,
     payload_bytes_per_step: f64,
     writer_busy_ms_per_step: f64,
     writer_mb_per_s: f64,
-    /// Main-thread time in the recorder per step (building and queueing messages), and the
-    /// final wait for the writer (ms).
+    /// CPU time per recorded step of the writer thread and of the recorder on the
+    /// solver's thread (ms); 0 where thread CPU clocks are unavailable.
+    writer_cpu_ms: f64,
+    observe_cpu_ms: f64,
+    /// Wall time in the recorder per recorded step on the solver's thread (building and
+    /// queueing messages), and the final wait for the writer (ms).
     observe_ms: f64,
     finish_ms: f64,
     /// Topic, uncompressed kB per message, messages.
     topics: Vec<(String, f64, u64)>,
 }
 
+/// Steps per block of the recording benchmark.
+const BENCH_BLOCK: u64 = 50;
+
 fn bench_recording(scene: &Scene, sim: &mut Simulation, steps: u64) -> Result<RecordingBench> {
+    use vesipair::record::thread_cpu_seconds;
     let path = std::env::temp_dir().join(format!("vesipair-bench-{}.mcap", std::process::id()));
-    let plain = |sim: &mut Simulation| -> Result<f64> {
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            sim.step()?;
-        }
-        Ok(t0.elapsed().as_secs_f64())
-    };
-    let before = plain(sim)?;
-    let t0 = Instant::now();
     let mut recorder = Recorder::create(
         &path,
         scene,
@@ -750,18 +778,44 @@ fn bench_recording(scene: &Scene, sim: &mut Simulation, steps: u64) -> Result<Re
         TensionColors::for_state(&sim.state),
     )?;
     recorder.begin(&v1::RunInfo::default(), &sim.state)?;
-    let mut observe_s = 0.0;
-    for _ in 0..steps {
-        let report = sim.step()?;
-        let t = Instant::now();
-        recorder.observe(&sim.state, &report)?;
-        observe_s += t.elapsed().as_secs_f64();
+    recorder.drain()?;
+    let pairs = (steps / BENCH_BLOCK).max(1) as usize;
+    let (mut plain_s, mut recorded_s) = (0.0, 0.0);
+    let (mut observe_s, mut observe_cpu_s) = (0.0, 0.0);
+    let mut ratios = Vec::with_capacity(pairs);
+    for pair in 0..pairs {
+        let mut times = [0.0; 2];
+        let order = if pair % 2 == 0 {
+            [false, true]
+        } else {
+            [true, false]
+        };
+        let start = sim.state.clone();
+        for record in order {
+            sim.state = start.clone();
+            sim.reset_caches();
+            let t0 = Instant::now();
+            for _ in 0..BENCH_BLOCK {
+                let report = sim.step()?;
+                if record {
+                    let (t, c) = (Instant::now(), thread_cpu_seconds());
+                    recorder.observe(&sim.state, &report)?;
+                    observe_s += t.elapsed().as_secs_f64();
+                    observe_cpu_s += thread_cpu_seconds().zip(c).map_or(0.0, |(b, a)| b - a);
+                }
+            }
+            if record {
+                recorder.drain()?;
+            }
+            times[usize::from(record)] = t0.elapsed().as_secs_f64();
+        }
+        plain_s += times[0];
+        recorded_s += times[1];
+        ratios.push(times[1] / times[0] - 1.0);
     }
     let t = Instant::now();
     let stats = recorder.finish(None, BTreeMap::new())?;
     let finish_s = t.elapsed().as_secs_f64();
-    let recorded = t0.elapsed().as_secs_f64();
-    let after = plain(sim)?;
     let log = Log::open(&path)?;
     let topics = log
         .topics()?
@@ -776,17 +830,22 @@ fn bench_recording(scene: &Scene, sim: &mut Simulation, steps: u64) -> Result<Re
         .collect();
     drop(log);
     let _ = std::fs::remove_file(&path);
-    let steps = steps as f64;
-    let plain_s = 0.5 * (before + after);
+    ratios.sort_by(f64::total_cmp);
+    let recorded_steps = (pairs as u64 * BENCH_BLOCK) as f64;
     Ok(RecordingBench {
-        plain_ms: 1e3 * plain_s / steps,
-        recorded_ms: 1e3 * recorded / steps,
-        overhead_percent: 100.0 * (recorded / plain_s - 1.0),
-        file_bytes_per_step: stats.file_bytes as f64 / steps,
-        payload_bytes_per_step: stats.payload_bytes as f64 / steps,
-        writer_busy_ms_per_step: 1e3 * stats.busy_seconds / steps,
+        plain_ms: 1e3 * plain_s / recorded_steps,
+        recorded_ms: 1e3 * recorded_s / recorded_steps,
+        overhead_percent: 100.0 * (recorded_s / plain_s - 1.0),
+        overhead_median_percent: 100.0 * ratios[pairs / 2],
+        overhead_range_percent: (100.0 * ratios[0], 100.0 * ratios[pairs - 1]),
+        pairs,
+        file_bytes_per_step: stats.file_bytes as f64 / recorded_steps,
+        payload_bytes_per_step: stats.payload_bytes as f64 / recorded_steps,
+        writer_busy_ms_per_step: 1e3 * stats.busy_seconds / recorded_steps,
         writer_mb_per_s: stats.payload_bytes as f64 / 1e6 / stats.busy_seconds.max(1e-9),
-        observe_ms: 1e3 * observe_s / steps,
+        writer_cpu_ms: 1e3 * stats.cpu_seconds / recorded_steps,
+        observe_cpu_ms: 1e3 * observe_cpu_s / recorded_steps,
+        observe_ms: 1e3 * observe_s / recorded_steps,
         finish_ms: 1e3 * finish_s,
         topics,
     })

@@ -325,7 +325,7 @@ impl Default for Record {
             viz_every: 10,
             checkpoint_every: 200,
             flush_seconds: 2.0,
-            compression_level: 3,
+            compression_level: 1,
         }
     }
 }

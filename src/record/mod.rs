@@ -10,7 +10,7 @@
 pub mod topics;
 mod viz;
 
-use crate::geometry::Geometry;
+use crate::geometry::Moments;
 use crate::mesh::{Topology, Vec3};
 use crate::proto::{self, v1};
 use crate::scene::Scene;
@@ -82,8 +82,32 @@ pub struct WriteStats {
     pub payload_bytes: u64,
     /// Size of the finished file (bytes).
     pub file_bytes: u64,
-    /// Time the writer thread spent encoding, compressing and writing (s).
+    /// Wall time the writer thread spent encoding, compressing and writing (s).
     pub busy_seconds: f64,
+    /// CPU time of the writer thread over its whole life (s), where the platform can
+    /// measure it ([`thread_cpu_seconds`]); 0 otherwise.
+    pub cpu_seconds: f64,
+}
+
+/// CPU time consumed so far by the calling thread (s), from
+/// `clock_gettime(CLOCK_THREAD_CPUTIME_ID)`; `None` where that clock is unavailable.
+/// Unlike wall time it does not grow while the thread waits or is preempted, so it
+/// measures what recording costs even on a busy machine.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid, writable timespec owned by this frame.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+        (rc == 0).then_some(t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64)
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
 }
 
 /// `log_time` of simulation time `t` (η a³/κ shown as seconds): `round(t · 1e9)` ns.
@@ -105,17 +129,27 @@ pub fn summary_record(
     m
 }
 
+/// One encoded message for the writer thread.
+struct Message {
+    channel: u16,
+    step: u64,
+    time_ns: u64,
+    data: Vec<u8>,
+}
+
+/// Messages are handed to the writer thread in batches (one per step, or
+/// [`BATCH_MESSAGES`] when copying a log), so it wakes once per step rather than once per
+/// message: each wake-up takes a core from the solver's parallel loops.
+const BATCH_MESSAGES: usize = 64;
+
 enum Command {
-    Message {
-        channel: u16,
-        step: u64,
-        time_ns: u64,
-        data: Vec<u8>,
-    },
+    Messages(Vec<Message>),
     Metadata(Metadata),
     /// Finish the open chunk and hand it to the OS (it then survives the process), then
     /// acknowledge.
     Sync(SyncSender<()>),
+    /// Acknowledge once every earlier command is written into the open chunk.
+    Drain(SyncSender<()>),
 }
 
 /// Channel ids, in registration order (the same for every log of a given scene).
@@ -139,6 +173,8 @@ pub struct Recorder {
     channels: Channels,
     colors: TensionColors,
     sender: Option<SyncSender<Command>>,
+    /// Messages not yet handed to the writer thread (see [`BATCH_MESSAGES`]).
+    pending: Vec<Message>,
     writer: Option<JoinHandle<Result<WriteStats, RecordError>>>,
     dt: f64,
     x_end: f64,
@@ -302,7 +338,7 @@ impl Recorder {
             by_topic,
         };
 
-        let (sender, receiver) = sync_channel(256);
+        let (sender, receiver) = sync_channel(64);
         let flush_every = Duration::from_secs_f64(options.flush_seconds);
         let thread_path = path.to_path_buf();
         let handle = std::thread::Builder::new()
@@ -321,6 +357,7 @@ impl Recorder {
             channels,
             colors,
             sender: Some(sender),
+            pending: Vec::new(),
             writer: Some(handle),
             dt: scene.time.dt,
             x_end: scene.pair.x_end,
@@ -359,11 +396,11 @@ impl Recorder {
     /// initial state (step 0).
     pub fn begin(&mut self, info: &v1::RunInfo, state: &State) -> Result<(), RecordError> {
         let t = log_time(state.time);
-        self.send(self.channels.run, state.step, t, info)?;
-        let geometries = geometries(state);
-        self.record_state(state, None, &geometries)?;
-        self.record_viz(state, &geometries)?;
-        Ok(())
+        self.send(self.channels.run, state.step, t, info);
+        let moments = moments_of(state);
+        self.record_state(state, None, &moments);
+        self.record_viz(state, &moments);
+        self.hand_over()
     }
 
     /// Copies one message of an earlier log of the same run (same topics) verbatim.
@@ -377,17 +414,35 @@ impl Recorder {
         let Some(&channel) = self.channels.by_topic.get(topic) else {
             return Ok(());
         };
-        self.send_bytes(channel, step, time_ns, data)
+        self.queue(channel, step, time_ns, data);
+        if self.pending.len() >= BATCH_MESSAGES {
+            self.hand_over()?;
+        }
+        Ok(())
     }
 
     /// Writes everything sent so far through to the file (it then survives a killed
     /// process) before returning.
     pub fn sync(&mut self) -> Result<(), RecordError> {
+        self.acknowledged(Command::Sync)
+    }
+
+    /// Waits until the writer thread has taken in every message sent so far (without
+    /// finishing the open chunk): for benchmarks that must not let the writer's work
+    /// spill into what they time next.
+    pub fn drain(&mut self) -> Result<(), RecordError> {
+        self.acknowledged(Command::Drain)
+    }
+
+    /// Sends the command `make(ack)` and waits for the writer thread's acknowledgement; if
+    /// the thread has stopped, returns its error.
+    fn acknowledged(&mut self, make: fn(SyncSender<()>) -> Command) -> Result<(), RecordError> {
+        self.hand_over()?;
         let (ack, done) = sync_channel(1);
         let sent = self
             .sender
             .as_ref()
-            .is_some_and(|s| s.send(Command::Sync(ack)).is_ok());
+            .is_some_and(|s| s.send(make(ack)).is_ok());
         if sent && done.recv().is_ok() {
             return Ok(());
         }
@@ -418,7 +473,8 @@ impl Recorder {
             line: 0,
         };
         // A log line that cannot be written is reported by `finish`.
-        let _ = self.send(self.channels.log, step, log_time(time), &msg);
+        self.send(self.channels.log, step, log_time(time), &msg);
+        let _ = self.hand_over();
     }
 
     /// Writes the final state if not yet recorded and the `summary` metadata record, then
@@ -430,9 +486,10 @@ impl Recorder {
     ) -> Result<WriteStats, RecordError> {
         if let Some(state) = state {
             if self.last_state_step != Some(state.step) {
-                self.record_state(state, None, &geometries(state))?;
+                self.record_state(state, None, &moments_of(state));
             }
         }
+        self.hand_over()?;
         if let Some(sender) = self.sender.take() {
             // An error here means the writer already stopped; its error follows below.
             let _ = sender.send(Command::Metadata(Metadata {
@@ -455,23 +512,25 @@ impl Recorder {
         }
     }
 
-    /// Sends `data` to the writer thread; if the thread has stopped, returns its error.
-    fn send_bytes(
-        &mut self,
-        channel: u16,
-        step: u64,
-        time_ns: u64,
-        data: Vec<u8>,
-    ) -> Result<(), RecordError> {
+    /// Queues `data` for the writer thread (sent by [`Recorder::hand_over`]).
+    fn queue(&mut self, channel: u16, step: u64, time_ns: u64, data: Vec<u8>) {
+        self.pending.push(Message {
+            channel,
+            step,
+            time_ns,
+            data,
+        });
+    }
+
+    /// Hands the queued messages to the writer thread; if the thread has stopped, returns
+    /// its error.
+    fn hand_over(&mut self) -> Result<(), RecordError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let batch = std::mem::take(&mut self.pending);
         let delivered = match &self.sender {
-            Some(s) => s
-                .send(Command::Message {
-                    channel,
-                    step,
-                    time_ns,
-                    data,
-                })
-                .is_ok(),
+            Some(s) => s.send(Command::Messages(batch)).is_ok(),
             None => false,
         };
         if delivered {
@@ -485,24 +544,18 @@ impl Recorder {
         }
     }
 
-    fn send(
-        &mut self,
-        channel: u16,
-        step: u64,
-        time_ns: u64,
-        message: &impl prost::Message,
-    ) -> Result<(), RecordError> {
-        self.send_bytes(channel, step, time_ns, message.encode_to_vec())
+    fn send(&mut self, channel: u16, step: u64, time_ns: u64, message: &impl prost::Message) {
+        self.queue(channel, step, time_ns, message.encode_to_vec());
     }
 
     fn record_state(
         &mut self,
         state: &State,
         velocities: Option<&[Vec<Vec3>]>,
-        geometries: &[Geometry],
-    ) -> Result<(), RecordError> {
+        moments: &[Moments],
+    ) {
         let t = log_time(state.time);
-        for ((i, v), g) in state.vesicles.iter().enumerate().zip(geometries) {
+        for ((i, v), g) in state.vesicles.iter().enumerate().zip(moments) {
             let topology = &v.mesh.topology;
             let known = self.topologies[i]
                 .as_ref()
@@ -518,7 +571,7 @@ impl Recorder {
                     reference_area: v.reference_area,
                     reference_volume: v.reference_volume,
                 };
-                self.send(self.channels.mesh[i], state.step, t, &mesh)?;
+                self.send(self.channels.mesh[i], state.step, t, &mesh);
             }
             let message = v1::VesicleState {
                 vesicle: i as u32,
@@ -534,21 +587,19 @@ impl Recorder {
                 volume: g.volume,
                 centroid: Some(g.centroid.into()),
             };
-            self.send(self.channels.state[i], state.step, t, &message)?;
+            self.send(self.channels.state[i], state.step, t, &message);
         }
         self.last_state_step = Some(state.step);
-        Ok(())
     }
 
-    fn record_viz(&mut self, state: &State, geometries: &[Geometry]) -> Result<(), RecordError> {
+    fn record_viz(&mut self, state: &State, moments: &[Moments]) {
         let t = log_time(state.time);
-        let scene = viz::scene_update(state, geometries, &self.colors);
-        self.send(self.channels.scene, state.step, t, &scene)?;
+        let scene = viz::scene_update(state, moments, &self.colors);
+        self.send(self.channels.scene, state.step, t, &scene);
         for (i, v) in state.vesicles.iter().enumerate() {
             let cloud = viz::point_cloud(v, state.time, &self.colors);
-            self.send(self.channels.points[i], state.step, t, &cloud)?;
+            self.send(self.channels.points[i], state.step, t, &cloud);
         }
-        Ok(())
     }
 
     fn record_step(&mut self, state: &State, report: &StepReport) -> Result<(), RecordError> {
@@ -557,11 +608,11 @@ impl Recorder {
         let o = &self.options;
         // The last step of a run (R12.x past x_end, or the step cap) is always recorded.
         // each membrane's geometry once (R12 from it is bitwise State::r12)
-        let geometries = geometries(state);
-        let r12 = r12_of(&geometries);
+        let moments = moments_of(state);
+        let r12 = r12_of(&moments);
         let last = r12.x >= self.x_end || step >= self.max_steps;
         if step % o.every == 0 || step % o.checkpoint_every == 0 || last {
-            self.record_state(state, Some(&report.velocities), &geometries)?;
+            self.record_state(state, Some(&report.velocities), &moments);
         }
         let pair = v1::PairState {
             step,
@@ -570,7 +621,7 @@ impl Recorder {
             min_gap: report.min_gap,
             contact_pairs: report.contact_pairs as u32,
         };
-        self.send(self.channels.pair, step, t, &pair)?;
+        self.send(self.channels.pair, step, t, &pair);
         let timings = &report.timings;
         let solver = v1::SolverStats {
             step,
@@ -590,9 +641,9 @@ impl Recorder {
             separations: report.separations as u32,
             checkpoint: report.fresh_caches,
         };
-        self.send(self.channels.solver, step, t, &solver)?;
+        self.send(self.channels.solver, step, t, &solver);
         if step % self.options.viz_every == 0 {
-            self.record_viz(state, &geometries)?;
+            self.record_viz(state, &moments);
         }
         if report.separations > 0 {
             let text = format!(
@@ -609,7 +660,7 @@ impl Recorder {
             );
             self.log(LogLevel::Info, step, report.time, &text);
         }
-        Ok(())
+        self.hand_over()
     }
 }
 
@@ -637,13 +688,13 @@ pub enum LogLevel {
     Error = 4,
 }
 
-fn geometries(state: &State) -> Vec<Geometry> {
-    state.vesicles.iter().map(|v| v.geometry()).collect()
+fn moments_of(state: &State) -> Vec<Moments> {
+    state.vesicles.iter().map(|v| v.moments()).collect()
 }
 
-/// `C2 − C1` from the membranes' geometries (zero for one membrane), as [`State::r12`].
-fn r12_of(geometries: &[Geometry]) -> Vec3 {
-    match geometries {
+/// `C2 − C1` from the membranes' moments (zero for one membrane), as [`State::r12`].
+fn r12_of(moments: &[Moments]) -> Vec3 {
+    match moments {
         [a, b, ..] => b.centroid - a.centroid,
         _ => Vec3::zeros(),
     }
@@ -686,28 +737,28 @@ fn write_loop(
     for command in commands {
         let busy = Instant::now();
         match command {
-            Command::Message {
-                channel,
-                step,
-                time_ns,
-                data,
-            } => {
-                let header = MessageHeader {
-                    channel_id: channel,
-                    sequence: u32::try_from(step).unwrap_or(u32::MAX),
-                    log_time: time_ns,
-                    publish_time: time_ns,
-                };
-                writer
-                    .write_to_known_channel(&header, &data)
-                    .map_err(write_err)?;
-                stats.messages += 1;
-                stats.payload_bytes += data.len() as u64;
+            Command::Messages(batch) => {
+                for m in batch {
+                    let header = MessageHeader {
+                        channel_id: m.channel,
+                        sequence: u32::try_from(m.step).unwrap_or(u32::MAX),
+                        log_time: m.time_ns,
+                        publish_time: m.time_ns,
+                    };
+                    writer
+                        .write_to_known_channel(&header, &m.data)
+                        .map_err(write_err)?;
+                    stats.messages += 1;
+                    stats.payload_bytes += m.data.len() as u64;
+                }
             }
             Command::Metadata(m) => summary = Some(m),
             Command::Sync(ack) => {
                 writer.flush().map_err(write_err)?;
                 last_flush = Instant::now();
+                let _ = ack.send(());
+            }
+            Command::Drain(ack) => {
                 let _ = ack.send(());
             }
         }
@@ -732,6 +783,7 @@ fn write_loop(
         .map_err(|e| io_err(e.into_error()))?;
     file.sync_all().map_err(io_err)?;
     stats.busy_seconds += busy.elapsed().as_secs_f64();
+    stats.cpu_seconds = thread_cpu_seconds().unwrap_or(0.0);
     // From the handle, not the path: a resumed log is renamed while being written.
     stats.file_bytes = file.metadata().map_err(io_err)?.len();
     Ok(stats)

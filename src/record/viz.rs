@@ -2,7 +2,7 @@
 //! as a triangle list coloured by tension, an arrow for R12) and `foxglove.PointCloud`
 //! (x, y, z, tension per vertex, as float32; rerun shows these as 3D points).
 
-use crate::geometry::Geometry;
+use crate::geometry::Moments;
 use crate::mesh::Vec3;
 use crate::sim::{State, Vesicle};
 use foxglove::messages::{
@@ -100,8 +100,8 @@ pub fn rotation_from_x(d: Vec3) -> [f64; 4] {
 
 /// One entity per membrane (`vesicle/<i>`, a triangle list coloured by tension) and one
 /// (`r12`) holding an arrow from C1 to C2.
-/// `geometries` are those of `state`'s membranes (for the centroids).
-pub fn scene_update(state: &State, geometries: &[Geometry], colors: &TensionColors) -> SceneUpdate {
+/// `moments` are those of `state`'s membranes (for the centroids).
+pub fn scene_update(state: &State, moments: &[Moments], colors: &TensionColors) -> SceneUpdate {
     let stamp = timestamp(state.time);
     let range = vec![
         KeyValuePair {
@@ -151,7 +151,7 @@ pub fn scene_update(state: &State, geometries: &[Geometry], colors: &TensionColo
             ..Default::default()
         })
         .collect();
-    if let [first, second] = geometries {
+    if let [first, second] = moments {
         let c1 = first.centroid;
         let r = second.centroid - c1;
         let length = r.norm();

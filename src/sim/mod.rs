@@ -11,8 +11,9 @@ pub mod relax;
 use crate::bending::{Bending, BendingScheme};
 use crate::geometry::{
     closest_point_barycentric, min_angle, point_triangle_distance, winding_number, Geometry,
+    Moments,
 };
-use crate::mesh::{Mesh, Vec3};
+use crate::mesh::{Mesh, Topology, Vec3};
 use crate::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 use crate::tension::{
     solve_increment, Preconditioner, TensionError, TensionOptions, TensionProblem,
@@ -47,6 +48,11 @@ impl Vesicle {
     /// Current geometry.
     pub fn geometry(&self) -> Geometry {
         Geometry::new(&self.mesh.topology, &self.mesh.positions)
+    }
+
+    /// Area, volume and centroid only (bitwise those of [`Vesicle::geometry`]).
+    pub fn moments(&self) -> Moments {
+        Moments::new(&self.mesh.topology, &self.mesh.positions)
     }
 
     /// Moves every vertex by `shift` (a).
@@ -111,10 +117,7 @@ pub struct State {
 impl State {
     /// Centroids of every vesicle (a).
     pub fn centroids(&self) -> Vec<Vec3> {
-        self.vesicles
-            .iter()
-            .map(|v| v.geometry().centroid)
-            .collect()
+        self.vesicles.iter().map(|v| v.moments().centroid).collect()
     }
     /// `R12 = C2 − C1` (a); zero for one vesicle.
     pub fn r12(&self) -> Vec3 {
