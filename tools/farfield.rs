@@ -2,7 +2,9 @@
 //! physics.md §7 to recorded R12 trajectories by linear least squares on y(x) (jointly
 //! over several logs of the same vesicles and shear rate), with standard errors, the
 //! residual, the validity check (smallest gap along each path) and the Δy, Δz the fit
-//! predicts against those recorded.
+//! predicts against those recorded. Cross-check: the same constants from the force
+//! dipole of each vesicle's recorded membrane forces (bending and tension, recomputed
+//! from the recorded positions and tensions), `T = D/4π`.
 
 #[path = "common.rs"]
 mod common;
@@ -10,7 +12,9 @@ mod common;
 use anyhow::{bail, Result};
 use clap::Parser;
 use std::path::PathBuf;
-use vesipair::analysis::farfield::{fit, predicted_displacement, trajectory_y, Trajectory};
+use vesipair::analysis::farfield::{
+    constants_from_dipole, fit, force_dipole, predicted_displacement, trajectory_y, Trajectory,
+};
 use vesipair::plot::{Chart, Series};
 
 /// Far-field constants from recorded runs (lengths a, γ̇ = Ca).
@@ -23,6 +27,10 @@ struct Args {
     /// Fit only samples with |R12| at least this (a): the law is asymptotic.
     #[arg(long, default_value_t = 4.0, value_name = "A")]
     min_distance: f64,
+    /// Recorded states per vesicle (evenly spread over those with |R12| at least
+    /// --min-distance) whose force dipoles are averaged for the cross-check; 0 skips it.
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    stresslet_states: usize,
     /// Per log: recorded and predicted Δy, Δz, smallest gap (CSV).
     #[arg(long, value_name = "FILE.csv")]
     csv: Option<PathBuf>,
@@ -124,6 +132,35 @@ fn main() -> Result<()> {
         println!("  {name} = {:+.6e} ± {:.2e}", f.t[k], f.standard_errors[k]);
     }
     println!("  rms residual of y {:.3e} a", f.rms_residual);
+    let mut cross_check = Vec::new();
+    if args.stresslet_states > 0 {
+        println!(
+            "\ncross-check: T = D/4π from the force dipole D of each vesicle's recorded membrane forces, mean over up to {} states with |R12| ≥ {} a (log {}):",
+            args.stresslet_states,
+            args.min_distance,
+            args.logs[0].display()
+        );
+        let log = common::open_log(&args.logs[0])?;
+        for (vesicle, (t, states)) in
+            stresslet_constants(&log, args.min_distance, args.stresslet_states)?
+                .into_iter()
+                .enumerate()
+        {
+            println!(
+                "  vesicle {vesicle} ({states} states): T_xx {:+.4e}, T_xy {:+.4e}, T_yy {:+.4e}, T_zz {:+.4e}; fit − dipole: {:+.2e}, {:+.2e}, {:+.2e}",
+                t[0], t[1], t[2], t[3], f.t[0] - t[0], f.t[1] - t[1], f.t[2] - t[2]
+            );
+            cross_check.push(serde_json::json!({
+                "vesicle": vesicle, "states": states,
+                "t_xx": t[0], "t_xy": t[1], "t_yy": t[2], "t_zz": t[3],
+                "relative_difference_of_fit": [
+                    (f.t[0] - t[0]) / t[0].abs().max(1e-300),
+                    (f.t[1] - t[1]) / t[1].abs().max(1e-300),
+                    (f.t[2] - t[2]) / t[2].abs().max(1e-300),
+                ],
+            }));
+        }
+    }
     println!(
         "\n{:<40} {:>8} {:>8} {:>11} {:>11} {:>10} {:>11} {:>9}",
         "log", "y_i", "z_i", "Δy rec.", "Δy fit", "rel. diff", "Δz fit", "min gap"
@@ -180,7 +217,7 @@ fn main() -> Result<()> {
                 "t_xx": f.t[0], "t_xy": f.t[1], "t_yy": f.t[2],
                 "standard_errors": f.standard_errors, "rms_residual": f.rms_residual,
                 "logs": per_log,
-                "stresslet_cross_check": "not implemented yet",
+                "stresslet_cross_check": cross_check,
             }),
         )?;
     }
@@ -224,4 +261,73 @@ fn main() -> Result<()> {
         common::write(path, &chart.to_svg())?;
     }
     Ok(())
+}
+
+/// Per vesicle of `log`: the far-field constants `[T_xx, T_xy, T_yy, T_zz]` of the force
+/// dipole of its membrane forces, averaged over up to `states` recorded states (evenly
+/// spread) at which |R12| ≥ `min_distance`, and the number of states used.
+fn stresslet_constants(
+    log: &vesipair::replay::Log,
+    min_distance: f64,
+    states: usize,
+) -> Result<Vec<([f64; 4], usize)>> {
+    use std::collections::BTreeSet;
+    use vesipair::mesh::{Topology, Vec3};
+    use vesipair::proto::v1;
+    use vesipair::record::topics;
+    use vesipair::replay::Selection;
+    let info = common::run_info(log)?;
+    let scene = vesipair::scene::Scene::from_toml_str(&info.scene_toml, &[])?;
+    let scheme = vesipair::run::step_params(&scene).bending;
+    let far: BTreeSet<u64> = common::pair_samples(log)?
+        .iter()
+        .filter(|s| (s.r12[0].powi(2) + s.r12[1].powi(2) + s.r12[2].powi(2)).sqrt() >= min_distance)
+        .map(|s| s.step)
+        .collect();
+    let mut out = Vec::new();
+    for i in 0..2 {
+        let Some(mesh) = log
+            .require::<v1::MeshTopology>(&topics::mesh(i))?
+            .into_iter()
+            .next()
+            .map(|f| f.message)
+        else {
+            bail!("{}: no mesh topology of vesicle {i}", log.path().display());
+        };
+        let faces: Vec<[usize; 3]> = mesh
+            .triangles
+            .chunks_exact(3)
+            .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize])
+            .collect();
+        let topology = Topology::from_faces(faces, mesh.vertex_count as usize)?;
+        let frames: Vec<_> = log
+            .frames::<v1::VesicleState>(&topics::state(i), Selection::All)?
+            .into_iter()
+            .filter(|f| far.contains(&f.step) && f.message.tension.len() == topology.n_vertices)
+            .collect();
+        if frames.is_empty() {
+            bail!(
+                "{}: no recorded state of vesicle {i} with |R12| ≥ {min_distance} a",
+                log.path().display()
+            );
+        }
+        let stride = frames.len().div_ceil(states).max(1);
+        let used: Vec<_> = frames.iter().step_by(stride).collect();
+        let mut mean = [0.0; 4];
+        for f in &used {
+            let positions: Vec<Vec3> = f
+                .message
+                .positions
+                .chunks_exact(3)
+                .map(|p| Vec3::new(p[0], p[1], p[2]))
+                .collect();
+            let forces =
+                vesipair::sim::membrane_forces(&topology, &positions, &f.message.tension, scheme);
+            let as_array = |v: &[Vec3]| v.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>();
+            let t = constants_from_dipole(&force_dipole(&as_array(&positions), &as_array(&forces)));
+            (0..4).for_each(|k| mean[k] += t[k] / used.len() as f64);
+        }
+        out.push((mean, used.len()));
+    }
+    Ok(out)
 }

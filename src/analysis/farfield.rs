@@ -38,6 +38,55 @@ pub fn predicted_displacement(y_i: f64, z_i: f64, t: [f64; 3], shear: f64) -> (f
     (dy, dy * z_i / y_i)
 }
 
+/// Force dipole of one membrane: the symmetric traceless first moment of the force it
+/// exerts on the fluid,
+///
+/// ```text
+/// D_jk = Σ_i ½ (F_ij r_ik + F_ik r_ij) − (δ_jk/3) Σ_i F_i · r_i,   r_i = x_i − c
+/// ```
+///
+/// with nodal forces `F_i` (κ/a, already integrated over the dual cells) at `points` and
+/// `c` their mean (for a force-free membrane the origin does not matter). Its far field
+/// is `u'(r) = (3/8πη) (r·D·r) r / r⁵` (the trace drops out of the Oseen tensor, and the
+/// antisymmetric part, a rotlet, vanishes for a torque-free membrane). Units κ.
+pub fn force_dipole(points: &[[f64; 3]], forces: &[[f64; 3]]) -> [[f64; 3]; 3] {
+    let n = points.len().max(1) as f64;
+    let mut c = [0.0; 3];
+    for p in points {
+        (0..3).for_each(|k| c[k] += p[k] / n);
+    }
+    let mut m = [[0.0; 3]; 3];
+    for (p, f) in points.iter().zip(forces) {
+        for j in 0..3 {
+            for k in 0..3 {
+                m[j][k] += f[j] * (p[k] - c[k]);
+            }
+        }
+    }
+    let trace = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+    let mut d = [[0.0; 3]; 3];
+    for j in 0..3 {
+        for k in 0..3 {
+            d[j][k] = 0.5 * (m[j][k] + m[k][j]) - if j == k { trace } else { 0.0 };
+        }
+    }
+    d
+}
+
+/// The far-field constants of one vesicle's force dipole `d` ([`force_dipole`]) in a fluid
+/// of viscosity 1: `[T_xx, T_xy, T_yy, T_zz] = [D_xx, D_xy, D_yy, D_zz] / 4π`.
+///
+/// Derivation: each vesicle moves with the other's far field, so
+/// `dR12/dt = γ̇ y e_x + 2 u'(R12)`; with `dx/dt ≈ γ̇ y_i` and `R12 ≈ (x, y_i, z_i)`,
+/// `dy/dx = (3/4πγ̇) (D_xx x² + 2 D_xy x y_i + D_yy y_i² + D_zz z_i²)/(x² + b²)^{5/2}`
+/// (no xz, yz parts by the flow's symmetry), whose integral from x = −∞ is the law of
+/// [`trajectory_y`] with `T = D/4π`, plus a `z_i² T_zz` term beside `y_i² T_yy` that the
+/// paper's form leaves out (it vanishes at z_i = 0).
+pub fn constants_from_dipole(d: &[[f64; 3]; 3]) -> [f64; 4] {
+    let k = 1.0 / (4.0 * std::f64::consts::PI);
+    [k * d[0][0], k * d[0][1], k * d[1][1], k * d[2][2]]
+}
+
 /// One recorded trajectory: R12 samples `(x, y)` (a) and its upstream offsets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
@@ -136,6 +185,95 @@ pub fn fit(trajectories: &[Trajectory], shear: f64) -> Result<FarFieldFit, FitEr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A rigid sphere of radius 1 in the pure strain `E` (here the symmetric part of
+    /// simple shear) exerts `f = −5 E·n` on the fluid, so `D = −(20/3)π E` and
+    /// `T_xy = −(5/6) γ̇`: the discrete dipole of a level-3 mesh matches to its quadrature
+    /// error, whatever the mesh's offset.
+    #[test]
+    fn dipole_of_a_rigid_sphere_in_strain() {
+        let mesh = crate::mesh::icosphere(3).unwrap();
+        let g = crate::geometry::Geometry::new(&mesh.topology, &mesh.positions);
+        let shear = 2.0;
+        let (points, forces): (Vec<[f64; 3]>, Vec<[f64; 3]>) = mesh
+            .positions
+            .iter()
+            .zip(&g.vertex_normals)
+            .zip(&g.vertex_areas)
+            .map(|((x, n), a)| {
+                // E·n with E_xy = E_yx = γ̇/2
+                let en = [0.5 * shear * n.y, 0.5 * shear * n.x, 0.0];
+                (
+                    [x.x + 3.0, x.y - 1.0, x.z + 0.5],
+                    [-5.0 * en[0] * a, -5.0 * en[1] * a, -5.0 * en[2] * a],
+                )
+            })
+            .unzip();
+        let d = force_dipole(&points, &forces);
+        let t = constants_from_dipole(&d);
+        let exact = -5.0 / 6.0 * shear;
+        let err = (t[1] / exact - 1.0).abs();
+        println!("rigid sphere, level 3: T_xy = {:.6} (exact {exact:.6}), rel. error {err:.2e}; T_xx {:.1e}, T_yy {:.1e}", t[1], t[0], t[2]);
+        assert!(err < 2e-2, "T_xy relative error {err}");
+        assert!(t[0].abs() < 1e-3 && t[2].abs() < 1e-3 && t[3].abs() < 1e-3);
+    }
+
+    /// Integrating `dR/dt = γ̇ y e_x + 2 u'(R)` with `u'` the far field of a dipole gives
+    /// the trajectory of [`trajectory_y`] with `T = D/4π`, to the asymptotic order: the
+    /// relative mismatch of y − y_i falls as the offset b grows.
+    #[test]
+    fn dipole_far_field_integrates_to_the_trajectory_law() {
+        let d = [[-3.0, -20.0, 0.0], [-20.0, 5.0, 0.0], [0.0, 0.0, -2.0]];
+        let t4 = constants_from_dipole(&d);
+        let t = [t4[0], t4[1], t4[2]];
+        let shear = 50.0;
+        let rate = |r: [f64; 3]| -> [f64; 3] {
+            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            let mut rdr = 0.0;
+            for j in 0..3 {
+                for k in 0..3 {
+                    rdr += r[j] * d[j][k] * r[k];
+                }
+            }
+            let c = 2.0 * 3.0 / (8.0 * std::f64::consts::PI) * rdr / r2.powf(2.5);
+            [shear * r[1] + c * r[0], c * r[1], c * r[2]]
+        };
+        let mut errors = Vec::new();
+        for y_i in [4.0, 8.0, 16.0] {
+            // start far upstream on the law's own trajectory
+            let x0 = -400.0 * y_i;
+            let mut r = [x0, trajectory_y(x0, y_i, 0.0, t, shear), 0.0];
+            let dt = 0.5 / (shear * y_i);
+            while r[0] < 3.0 * y_i {
+                let add = |a: [f64; 3], b: [f64; 3], h: f64| {
+                    [a[0] + h * b[0], a[1] + h * b[1], a[2] + h * b[2]]
+                };
+                let k1 = rate(r);
+                let k2 = rate(add(r, k1, 0.5 * dt));
+                let k3 = rate(add(r, k2, 0.5 * dt));
+                let k4 = rate(add(r, k3, dt));
+                for k in 0..3 {
+                    r[k] += dt / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]);
+                }
+            }
+            let law = trajectory_y(r[0], y_i, 0.0, t, shear) - y_i;
+            let err = ((r[1] - y_i) / law - 1.0).abs();
+            println!(
+                "b = {y_i}: y − y_i integrated {:.6e}, law {law:.6e}, rel. diff {err:.2e}",
+                r[1] - y_i
+            );
+            errors.push(err);
+        }
+        assert!(
+            errors[2] < 2e-2,
+            "relative mismatch at b = 16: {}",
+            errors[2]
+        );
+        assert!(
+            errors[2] < errors[0],
+            "mismatch does not fall with b: {errors:?}"
+        );
+    }
 
     fn synthetic(y_i: f64, z_i: f64, t: [f64; 3], shear: f64, offset: f64) -> Trajectory {
         let x: Vec<f64> = (0..400).map(|k| -20.0 + 0.1 * k as f64).collect();

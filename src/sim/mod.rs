@@ -566,6 +566,27 @@ impl Simulation {
     }
 }
 
+/// Force each vertex of one membrane exerts on the fluid (κ/a, nodal: integrated over its
+/// dual cell), as a step integrates it: the bending force `−κ ∂E_b/∂x` of `scheme` (κ = 1)
+/// plus the tension force `−∂(Σ_i ζ_i A_i)/∂x` of the vertex tensions `tension` (κ/a²).
+/// The contact repulsion between membranes is not included.
+pub fn membrane_forces(
+    topology: &Topology,
+    positions: &[Vec3],
+    tension: &[f64],
+    scheme: BendingScheme,
+) -> Vec<Vec3> {
+    let mut bending = vec![Vec3::zeros(); positions.len()];
+    Bending::new(scheme, topology).energy_and_forces(positions, 1.0, &mut bending);
+    let mut area_gradient = vec![Vec3::zeros(); positions.len()];
+    Geometry::new(topology, positions).area_rates_transpose(topology, tension, &mut area_gradient);
+    bending
+        .iter()
+        .zip(&area_gradient)
+        .map(|(b, g)| b - g)
+        .collect()
+}
+
 /// Adds a short-range repulsion between membranes to `forces` (global numbering) and
 /// returns the number of interacting vertex–triangle pairs. A vertex `p` of one membrane
 /// at distance `d < d₀ = range · h` (h the larger mean edge length) from the closest
@@ -814,4 +835,39 @@ pub fn overlap(vesicles: &[Vesicle]) -> Option<(usize, usize, usize, f64)> {
 /// True if a vertex of one vesicle lies inside another (see [`overlap`]).
 pub fn overlapping(vesicles: &[Vesicle]) -> bool {
     overlap(vesicles).is_some()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Euler's theorem on homogeneous functions pins the forces' first moment exactly on
+    /// any shape: the area is of degree 2 in the positions and the bending energy of
+    /// degree 0, so a uniform tension ζ gives `Σ_i F_i · x_i = −2ζA` and bending adds
+    /// nothing; and the forces of a closed membrane sum to zero.
+    #[test]
+    fn membrane_forces_have_the_exact_first_moment() {
+        let mesh = crate::mesh::icosphere(3).unwrap();
+        let positions: Vec<Vec3> = mesh
+            .positions
+            .iter()
+            .map(|p| Vec3::new(1.4 * p.x, 0.9 * p.y + 0.1 * p.x * p.x, 0.8 * p.z))
+            .collect();
+        let n = positions.len();
+        let area = Geometry::new(&mesh.topology, &positions).area;
+        for scheme in [BendingScheme::Julicher, BendingScheme::Cotangent] {
+            for zeta in [0.0, 0.8] {
+                let f = membrane_forces(&mesh.topology, &positions, &vec![zeta; n], scheme);
+                let moment: f64 = f.iter().zip(&positions).map(|(f, x)| f.dot(x)).sum();
+                let total: Vec3 = f.iter().sum();
+                let err = (moment + 2.0 * zeta * area).abs();
+                println!(
+                    "{scheme:?}, ζ = {zeta}: Σ F·x + 2ζA = {err:.1e}, |Σ F| = {:.1e}",
+                    total.norm()
+                );
+                assert!(err < 1e-10 * area, "first moment off by {err}");
+                assert!(total.norm() < 1e-10);
+            }
+        }
+    }
 }
