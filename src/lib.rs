@@ -27,4 +27,5 @@ pub mod run;
 pub mod scene;
 pub mod sim;
 pub mod stokes;
+pub mod sweep;
 pub mod tension;

@@ -121,6 +121,10 @@ enum Command {
         #[command(flatten)]
         scene: SceneArgs,
     },
+    /// Run a lattice of initial offsets (y0, z0) over the paper's regions A, B, C (lengths
+    /// in a) for the self-diffusion integral; resumable, shardable (--shard K/N or a SLURM
+    /// array). Evaluate with `vesipair-diffusion SWEEP_DIR`.
+    Sweep(vesipair::sweep::cli::SweepArgs),
 }
 
 fn load_scene(args: &SceneArgs) -> Result<Scene> {
@@ -208,6 +212,32 @@ fn relaxed(scene: &Scene, index: usize, args: &SceneArgs, force: bool) -> Result
 fn print_relaxed(index: usize, o: &RelaxOutcome) {
     let g = o.vesicle.geometry();
     println!("vesicle {}: inclination ψ = {:.4} rad ({:.2}°), tank-treading period {:.5} η a³/κ, reduced volume {:.4}, xy cross-section radius R0 = {:.4} a", index + 1, o.inclination, o.inclination.to_degrees(), o.period, g.reduced_volume(), o.cross_section_radius);
+}
+
+/// `vesipair sweep`: runs the points as child processes of this executable; Ctrl-C
+/// reaches the children (their logs end as interrupted) and starts no further points.
+fn cmd_sweep(args: &vesipair::sweep::cli::SweepArgs) -> Result<()> {
+    install_interrupt_handler()?;
+    let exe = std::env::current_exe().context("cannot locate the vesipair executable")?;
+    let tally = vesipair::sweep::cli::execute(args, exe, &|| !INTERRUPTED.load(Ordering::SeqCst))?;
+    if args.dry_run {
+        return Ok(());
+    }
+    print!("{tally}");
+    if !tally.all_complete() {
+        bail!(
+            "{} of {} points are not complete: run `vesipair sweep {}` again to continue{}",
+            tally.in_shard - tally.done - tally.skipped - tally.resumed,
+            tally.in_shard,
+            args.dir.display(),
+            if tally.failed.is_empty() && tally.previously_failed.is_empty() {
+                ""
+            } else {
+                " (add --retry-failed to re-run failed points)"
+            }
+        );
+    }
+    Ok(())
 }
 
 struct RunProgress {
@@ -836,6 +866,7 @@ fn main() -> Result<()> {
             cmd_bench(scene, (*steps).max(1), json.as_deref())?
         }
         Command::Scene { scene } => print!("{}", load_scene(scene)?.to_toml_string()),
+        Command::Sweep(args) => cmd_sweep(args)?,
     }
     Ok(())
 }
