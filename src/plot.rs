@@ -172,6 +172,176 @@ impl Chart {
     }
 }
 
+/// A map of scalar values at scattered points of a plane: one coloured square per point
+/// on a log₁₀ colour scale (dark blue = smallest, yellow = largest), with a colour bar.
+pub struct ValueMap {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x_range: (f64, f64),
+    pub y_range: (f64, f64),
+    /// `(x, y, value)`; values ≤ 0 or not finite are drawn as open grey squares.
+    pub points: Vec<(f64, f64, f64)>,
+    /// What the colour shows.
+    pub value_label: String,
+    /// Decades of the colour scale below the largest value.
+    pub decades: f64,
+}
+
+/// Colour of `t` in [0, 1] on a blue–green–yellow ramp (viridis-like).
+fn ramp(t: f64) -> String {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let k = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let mix = |x: f64, y: f64| (x + (y - x) * f).round() as u8;
+    format!(
+        "#{:02x}{:02x}{:02x}",
+        mix(a.0, b.0),
+        mix(a.1, b.1),
+        mix(a.2, b.2)
+    )
+}
+
+impl ValueMap {
+    /// Renders the map as a standalone SVG document (640 × 480 px).
+    pub fn to_svg(&self) -> String {
+        let (w, h) = (640.0, 480.0);
+        let (l, r, t, b) = (70.0, 130.0, 40.0, 55.0);
+        let (x0, x1) = self.x_range;
+        let (y0, y1) = self.y_range;
+        let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
+        let sy = |y: f64| h - b - (y - y0) / (y1 - y0) * (h - t - b);
+        let vmax = self
+            .points
+            .iter()
+            .map(|p| p.2)
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let (lmax, lmin) = if vmax.is_finite() {
+            (vmax.log10(), vmax.log10() - self.decades.max(0.1))
+        } else {
+            (0.0, -1.0)
+        };
+        let color = |v: f64| ramp((v.log10() - lmin) / (lmax - lmin));
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+        );
+        let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
+            w / 2.0,
+            esc(&self.title)
+        );
+        for tx in ticks(x0, x1) {
+            let _ = writeln!(
+                s,
+                r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#eee"/><text x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
+                sx(tx),
+                t,
+                h - b,
+                h - b + 16.0,
+                fmt_tick(tx)
+            );
+        }
+        for ty in ticks(y0, y1) {
+            let _ = writeln!(
+                s,
+                r##"<line x1="{1:.1}" y1="{0:.1}" x2="{2:.1}" y2="{0:.1}" stroke="#eee"/><text x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
+                sy(ty),
+                l,
+                w - r,
+                l - 6.0,
+                sy(ty) + 4.0,
+                fmt_tick(ty)
+            );
+        }
+        for &(x, y, v) in self
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+        {
+            if v.is_finite() && v > 0.0 {
+                let _ = writeln!(
+                    s,
+                    r#"<rect x="{:.2}" y="{:.2}" width="10" height="10" fill="{}"><title>({x}, {y}): {v:.3e}</title></rect>"#,
+                    sx(x) - 5.0,
+                    sy(y) - 5.0,
+                    color(v)
+                );
+            } else {
+                let _ = writeln!(
+                    s,
+                    r##"<rect x="{:.2}" y="{:.2}" width="10" height="10" fill="none" stroke="#999"><title>({x}, {y}): no value</title></rect>"##,
+                    sx(x) - 5.0,
+                    sy(y) - 5.0
+                );
+            }
+        }
+        let _ = writeln!(
+            s,
+            r#"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="black"/>"#,
+            w - l - r,
+            h - t - b
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+            (l + w - r) / 2.0,
+            h - 12.0,
+            esc(&self.x_label)
+        );
+        let _ = writeln!(
+            s,
+            r#"<text transform="translate(18 {}) rotate(-90)" text-anchor="middle">{}</text>"#,
+            (t + h - b) / 2.0,
+            esc(&self.y_label)
+        );
+        // colour bar: log10 of the value
+        let (bx, bh) = (w - r + 25.0, h - t - b);
+        let n = 40;
+        for k in 0..n {
+            let f = (k as f64 + 0.5) / n as f64;
+            let _ = writeln!(
+                s,
+                r#"<rect x="{bx}" y="{:.2}" width="16" height="{:.2}" fill="{}"/>"#,
+                t + bh * (1.0 - (k + 1) as f64 / n as f64),
+                bh / n as f64 + 0.5,
+                ramp(f)
+            );
+        }
+        for k in 0..=4 {
+            let f = k as f64 / 4.0;
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{:.1}">1e{:.1}</text>"#,
+                bx + 20.0,
+                t + bh * (1.0 - f) + 4.0,
+                lmin + f * (lmax - lmin)
+            );
+        }
+        let _ = writeln!(
+            s,
+            r#"<text transform="translate({} {}) rotate(-90)" text-anchor="middle">{}</text>"#,
+            w - 8.0,
+            t + bh / 2.0,
+            esc(&self.value_label)
+        );
+        s.push_str("</svg>\n");
+        s
+    }
+}
+
 fn fmt_tick(v: f64) -> String {
     let s = format!("{v:.3}");
     let s = s.trim_end_matches('0').trim_end_matches('.').to_string();
@@ -216,6 +386,21 @@ mod tests {
         };
         let svg = c.to_svg();
         assert_eq!(svg.matches("<polyline").count(), 1);
+        let m = ValueMap {
+            title: "m".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            x_range: (0.0, 2.0),
+            y_range: (0.0, 2.0),
+            points: vec![(0.5, 0.5, 1e-2), (1.0, 1.0, 1.0), (1.5, 1.5, f64::NAN)],
+            value_label: "v".into(),
+            decades: 4.0,
+        };
+        let map = m.to_svg();
+        // three point squares (one open), 40 colour-bar cells, the frame, the background
+        assert_eq!(map.matches("<rect").count(), 3 + 40 + 2);
+        assert!(map.contains("#fde725") && map.contains("no value"), "{map}");
+        assert_eq!(ramp(0.0), "#440154");
         assert!(svg.contains("a&lt;b"));
     }
 }

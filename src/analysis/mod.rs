@@ -3,5 +3,6 @@
 //! from logs through [`crate::replay`].
 
 pub mod area;
+pub mod diffusion;
 pub mod displacement;
 pub mod farfield;

@@ -1,0 +1,331 @@
+//! `vesipair-diffusion SWEEP_DIR`: the self-diffusion coefficients
+//! `f_α = (3/2π) ∫∫ (Δ_α/2)² y0 dy0 dz0` (α = y, z; lengths in a) of a sweep made by
+//! `vesipair sweep`, by the trapezoid rule on its lattice, per region (the paper's
+//! Table 1) and in total, with the far-field estimate of the tail beyond the lattice.
+//! Replays the logs (Δy, Δz from R12 of each), never simulates.
+
+#[path = "common.rs"]
+mod common;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use vesipair::analysis::diffusion::{
+    by_region, integrand, tail, total, Coefficients, Sample, Tail,
+};
+use vesipair::analysis::displacement::displacement;
+use vesipair::plot::ValueMap;
+use vesipair::sweep::{Manifest, Region};
+
+/// Self-diffusion coefficients f_y, f_z of a sweep (lengths in a; f dimensionless,
+/// D_s,α = φ γ̇ a² f_α).
+#[derive(Parser)]
+#[command(version, about)]
+struct Args {
+    /// Sweep directory written by `vesipair sweep` (holds sweep.json and points/).
+    dir: PathBuf,
+    /// The table (one row per group and region) as CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    csv: Option<PathBuf>,
+    /// Table, tail fit and per-point displacements (a) as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    json: Option<PathBuf>,
+    /// Map of (Δy/2)²·y0 (a³) over the (y0, z0) plane (SVG; one file per Ca, ν group:
+    /// FILE.svg for the first, FILE-2.svg … for the others).
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    /// Points with √(y0² + z0²) at least this (a) fit the far-field decay of Δy that
+    /// estimates the tail beyond the lattice.
+    #[arg(long, value_name = "B", default_value_t = 4.0)]
+    tail_min_distance: f64,
+}
+
+/// One point of the sweep with what its log gave.
+struct PointRow {
+    id: String,
+    y0: f64,
+    z0: f64,
+    delta: Option<(f64, f64)>,
+    /// Why there is no displacement (missing, unreadable, incomplete).
+    problem: Option<String>,
+}
+
+struct Group {
+    capillary: f64,
+    reduced_volume: f64,
+    rows: Vec<PointRow>,
+    samples: Vec<Sample>,
+    regions: BTreeMap<Region, Coefficients>,
+    total: Coefficients,
+    tail: Option<Tail>,
+}
+
+fn main() -> Result<()> {
+    common::quiet_broken_pipe();
+    let args = Args::parse();
+    let manifest = Manifest::load(&args.dir)?;
+    let side = manifest
+        .spec
+        .regions
+        .iter()
+        .map(|r| match r {
+            Region::A => 2.0,
+            Region::B => 4.0,
+            Region::C => 8.0,
+        })
+        .fold(0.0, f64::max);
+
+    // group the points by (Ca, ν), in manifest order
+    let mut groups: Vec<Group> = Vec::new();
+    for p in &manifest.points {
+        let log_path = args.dir.join(&p.log);
+        let (delta, problem) = if !log_path.exists() {
+            (None, Some("no log (not run yet)".to_string()))
+        } else {
+            match read_delta(&log_path) {
+                Ok((d, true)) => (Some(d), None),
+                Ok((_, false)) => (None, Some("run not complete".to_string())),
+                Err(e) => (None, Some(format!("{e:#}"))),
+            }
+        };
+        let g = match groups
+            .iter_mut()
+            .position(|g| g.capillary == p.capillary && g.reduced_volume == p.reduced_volume)
+        {
+            Some(k) => &mut groups[k],
+            None => {
+                groups.push(Group {
+                    capillary: p.capillary,
+                    reduced_volume: p.reduced_volume,
+                    rows: Vec::new(),
+                    samples: Vec::new(),
+                    regions: BTreeMap::new(),
+                    total: Coefficients::default(),
+                    tail: None,
+                });
+                groups.last_mut().context("a group was just added")?
+            }
+        };
+        g.rows.push(PointRow {
+            id: p.id.clone(),
+            y0: p.y0,
+            z0: p.z0,
+            delta,
+            problem,
+        });
+        g.samples.push(Sample {
+            y0: p.y0,
+            z0: p.z0,
+            weights: p.weights.clone(),
+            delta,
+        });
+    }
+    for g in &mut groups {
+        g.regions = by_region(&g.samples);
+        g.total = total(&g.samples, &g.regions);
+        g.tail = tail(&g.samples, side, args.tail_min_distance);
+    }
+
+    for g in &groups {
+        print_group(g, side, args.tail_min_distance);
+    }
+
+    if let Some(path) = &args.csv {
+        let header = [
+            "capillary",
+            "reduced_volume",
+            "region",
+            "f_y",
+            "f_z",
+            "points",
+            "missing",
+            "paper_f_y",
+            "paper_f_z",
+        ];
+        let mut table = Vec::new();
+        for g in &groups {
+            let mut row = |name: String, c: &Coefficients, paper: Option<(f64, f64)>| {
+                table.push(vec![
+                    g.capillary.to_string(),
+                    g.reduced_volume.to_string(),
+                    name,
+                    format!("{:.6e}", c.f_y),
+                    format!("{:.6e}", c.f_z),
+                    c.points.to_string(),
+                    c.missing.to_string(),
+                    paper.map_or(String::new(), |p| p.0.to_string()),
+                    paper.map_or(String::new(), |p| p.1.to_string()),
+                ]);
+            };
+            for (r, c) in &g.regions {
+                row(r.to_string(), c, Some(r.paper_values()));
+            }
+            row("total".into(), &g.total, Some((0.032, 0.011)));
+            if let Some(t) = &g.tail {
+                let c = Coefficients {
+                    f_y: t.f_y,
+                    f_z: t.f_z,
+                    points: t.points,
+                    missing: 0,
+                };
+                row("tail".into(), &c, None);
+            }
+        }
+        common::write_csv(path, &header, &table)?;
+    }
+    if let Some(path) = &args.json {
+        let groups_json: Vec<serde_json::Value> = groups
+            .iter()
+            .map(|g| {
+                let regions: BTreeMap<String, serde_json::Value> = g
+                    .regions
+                    .iter()
+                    .map(|(r, c)| {
+                        (
+                            r.to_string(),
+                            serde_json::json!({
+                                "f_y": c.f_y, "f_z": c.f_z, "points": c.points, "missing": c.missing,
+                                "paper_f_y": r.paper_values().0, "paper_f_z": r.paper_values().1,
+                            }),
+                        )
+                    })
+                    .collect();
+                let points: Vec<serde_json::Value> = g
+                    .rows
+                    .iter()
+                    .map(|r| {
+                        serde_json::json!({
+                            "id": r.id, "y0": r.y0, "z0": r.z0,
+                            "delta_y": r.delta.map(|d| d.0), "delta_z": r.delta.map(|d| d.1),
+                            "problem": r.problem,
+                        })
+                    })
+                    .collect();
+                serde_json::json!({
+                    "capillary": g.capillary, "reduced_volume": g.reduced_volume,
+                    "regions": regions,
+                    "total": {"f_y": g.total.f_y, "f_z": g.total.f_z, "points": g.total.points, "missing": g.total.missing},
+                    "paper_total_f_y": 0.032,
+                    "tail": g.tail.map(|t| serde_json::json!({
+                        "c1": t.c1, "c2": t.c2, "points": t.points, "rms_residual": t.rms_residual,
+                        "outside_side": t.side, "f_z_y_min": t.y_min, "f_y": t.f_y, "f_z": t.f_z,
+                        "law": "delta_y = (c1 b^2 + c2 y0^2)/b^4, delta_z = delta_y z0/y0",
+                    })),
+                    "points": points,
+                })
+            })
+            .collect();
+        common::write_json(
+            path,
+            &serde_json::json!({
+                "sweep": args.dir.display().to_string(),
+                "formula": "f_alpha = (3/(2 pi)) sum_points w (delta_alpha/2)^2 y0 (trapezoid rule; lengths in a)",
+                "groups": groups_json,
+            }),
+        )?;
+    }
+    if let Some(path) = &args.plot {
+        for (k, g) in groups.iter().enumerate() {
+            let file = if k == 0 {
+                path.clone()
+            } else {
+                let stem = path
+                    .file_stem()
+                    .map_or("diffusion".into(), |s| s.to_string_lossy());
+                path.with_file_name(format!("{stem}-{}.svg", k + 1))
+            };
+            let map = ValueMap {
+                title: format!(
+                    "(Δy/2)²·y0 over the initial offsets, Ca = {}, ν = {}",
+                    g.capillary, g.reduced_volume
+                ),
+                x_label: "y0 (a)".into(),
+                y_label: "z0 (a)".into(),
+                x_range: (-0.2, side + 0.2),
+                y_range: (-0.2, side + 0.2),
+                points: g
+                    .rows
+                    .iter()
+                    .map(|r| {
+                        (
+                            r.y0,
+                            r.z0,
+                            r.delta.map_or(f64::NAN, |d| integrand(d.0, r.y0)),
+                        )
+                    })
+                    .collect(),
+                value_label: "(Δy/2)² y0 (a³), log scale".into(),
+                decades: 5.0,
+            };
+            common::write(&file, &map.to_svg())?;
+        }
+    }
+    Ok(())
+}
+
+/// Δy, Δz (a) of a log from its recorded R12, and whether the run completed.
+fn read_delta(path: &std::path::Path) -> Result<((f64, f64), bool)> {
+    let log = common::open_log(path)?;
+    let samples = common::pair_samples(&log)?;
+    let d = displacement(&samples)
+        .with_context(|| format!("{}: fewer than two recorded steps", path.display()))?;
+    Ok(((d.delta_y, d.delta_z), common::completed(&log)))
+}
+
+fn print_group(g: &Group, side: f64, min_distance: f64) {
+    println!(
+        "Ca = {}, ν = {}: {} points, {} with a complete run",
+        g.capillary,
+        g.reduced_volume,
+        g.rows.len(),
+        g.total.points
+    );
+    println!(
+        "{:<8} {:>11} {:>11} {:>8} {:>8} {:>11} {:>11}",
+        "region", "f_y", "f_z", "points", "missing", "paper f_y", "paper f_z"
+    );
+    for (r, c) in &g.regions {
+        let (py, pz) = r.paper_values();
+        println!(
+            "{:<8} {:>11.5} {:>11.5} {:>8} {:>8} {:>11} {:>11}",
+            r.to_string(),
+            c.f_y,
+            c.f_z,
+            c.points,
+            c.missing,
+            py,
+            pz
+        );
+    }
+    println!(
+        "{:<8} {:>11.5} {:>11.5} {:>8} {:>8} {:>11} {:>11}",
+        "total", g.total.f_y, g.total.f_z, g.total.points, g.total.missing, "0.032 ±10%", "0.011"
+    );
+    match &g.tail {
+        Some(t) => println!(
+            "tail outside [0,{side}]² (far-field decay Δy = (c1 b² + c2 y0²)/b⁴, Δz = Δy z0/y0, fitted to {} points with b ≥ {min_distance} a: c1 = {:.4e}, c2 = {:.4e} a², rms residual {:.2e} a): f_y ≈ {:.5}, f_z ≈ {:.5} (f_z cut at y0 ≥ {} a; it diverges as the cut goes to 0)",
+            t.points, t.c1, t.c2, t.rms_residual, t.f_y, t.f_z, t.y_min
+        ),
+        None => println!(
+            "tail: not estimated (fewer than two complete points with b = √(y0² + z0²) ≥ {min_distance} a, or a degenerate fit)"
+        ),
+    }
+    let missing: Vec<&PointRow> = g.rows.iter().filter(|r| r.delta.is_none()).collect();
+    if !missing.is_empty() {
+        println!(
+            "missing or incomplete ({}; left out of the sums, which are then lower bounds):",
+            missing.len()
+        );
+        for r in missing {
+            println!(
+                "  {} (y0 = {}, z0 = {}): {}",
+                r.id,
+                r.y0,
+                r.z0,
+                r.problem.as_deref().unwrap_or("?")
+            );
+        }
+    }
+    println!();
+}
