@@ -4,3 +4,4 @@ mod decay;
 mod recording;
 mod runs;
 mod stokes_sphere;
+mod sweep;
