@@ -254,6 +254,65 @@ fn a_tiny_sweep_shards_resumes_and_integrates() {
         !o.status.success() && err.contains("no sweep manifest"),
         "{err}"
     );
+    // failing points (time.max_steps too small) are reported, marked and left alone
+    // unless retried; the diffusion tool lists them as missing
+    let mut failing: Vec<&str> = LATTICE.to_vec();
+    failing.retain(|a| *a != "A=1" && *a != "--spacing");
+    failing.extend(["--spacing", "A=2", "--set", "time.max_steps=20"]);
+    let fail_dir = dir.0.join("failing");
+    let run_failing = |extra: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_vesipair"));
+        c.env("RUST_BACKTRACE", "0")
+            .arg("sweep")
+            .arg(&fail_dir)
+            .arg("-q")
+            .arg("--cache-dir")
+            .arg(dir.0.join("cache"))
+            .args(extra);
+        let o = c.output().expect("spawn");
+        let (out, err) = text(&o);
+        println!("failing sweep {extra:?}:\n{out}{err}");
+        assert!(
+            !o.status.success(),
+            "a sweep with failed points must exit non-zero"
+        );
+        (counts(&out), out, err)
+    };
+    let (c, out, _) = run_failing(&failing);
+    assert_eq!((c["points"], c["failed"]), (2, 2), "{out}");
+    assert!(
+        out.contains("time.max_steps"),
+        "the reason is reported: {out}"
+    );
+    let fm = Manifest::load(&fail_dir).expect("manifest");
+    for p in &fm.points {
+        assert!(
+            fail_dir.join(&p.log).with_extension("failed").exists(),
+            "{}",
+            p.id
+        );
+    }
+    let logs_before = mtimes(&fail_dir, &fm);
+    let (c, out, err) = run_failing(&[]);
+    assert_eq!((c["done"], c["failed"]), (0, 0), "{out}");
+    assert!(
+        out.contains("failed before") && err.contains("--retry-failed"),
+        "{out}{err}"
+    );
+    assert_eq!(
+        mtimes(&fail_dir, &fm),
+        logs_before,
+        "failed points were re-run"
+    );
+    let (c, out, _) = run_failing(&["--retry-failed"]);
+    assert_eq!(c["failed"], 2, "{out}");
+    let o = Command::new(env!("CARGO_BIN_EXE_vesipair-diffusion"))
+        .arg(&fail_dir)
+        .output()
+        .expect("spawn");
+    let out = ok(o, "vesipair-diffusion on failed points");
+    assert!(out.contains("missing or incomplete (2;"), "{out}");
+
     println!(
         "tiny sweep: shard 1/2 (3 points, with the relaxation) {t_shard1:.1} s; whole test {:.1} s",
         clock.elapsed().as_secs_f64()

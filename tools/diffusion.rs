@@ -85,7 +85,7 @@ fn main() -> Result<()> {
         } else {
             match read_delta(&log_path) {
                 Ok((d, true)) => (Some(d), None),
-                Ok((_, false)) => (None, Some("run not complete".to_string())),
+                Ok((_, false)) => (None, Some(status_note(&log_path))),
                 Err(e) => (None, Some(format!("{e:#}"))),
             }
         };
@@ -271,6 +271,17 @@ fn read_delta(path: &std::path::Path) -> Result<((f64, f64), bool)> {
     let d = displacement(&samples)
         .with_context(|| format!("{}: fewer than two recorded steps", path.display()))?;
     Ok(((d.delta_y, d.delta_z), common::completed(&log)))
+}
+
+/// Why a readable log gives no displacement: its summary status.
+fn status_note(path: &std::path::Path) -> String {
+    let status = vesipair::replay::Log::open(path)
+        .ok()
+        .and_then(|l| l.metadata("summary").and_then(|m| m.get("status")).cloned());
+    match status {
+        Some(s) => format!("run {s} (not complete)"),
+        None => "run not finished (no summary: still running or killed)".into(),
+    }
 }
 
 fn print_group(g: &Group, side: f64, min_distance: f64) {

@@ -152,10 +152,12 @@ pub fn execute(
         s.near_y,
     );
     if args.dry_run {
+        let dt = manifest.scene()?.time.dt;
         println!(
-            "{:<36} {:>7} {:>7} {:>7} {:>6} {:>6}  regions (weight a²)",
-            "id", "y0", "z0", "|x0|", "Ca", "ν"
+            "{:<36} {:>7} {:>7} {:>7} {:>6} {:>6} {:>10}  regions (weight a²)",
+            "id", "y0", "z0", "|x0|", "Ca", "ν", "steps ≈"
         );
+        let mut steps = 0.0;
         for (i, p) in manifest.points.iter().enumerate() {
             if !shard.contains(i) {
                 continue;
@@ -165,17 +167,23 @@ pub fn execute(
                 .iter()
                 .map(|(r, w)| format!("{r} {w:.4}"))
                 .collect();
+            let n = p.estimated_steps(dt);
+            steps += n;
             println!(
-                "{:<36} {:>7} {:>7} {:>7} {:>6} {:>6}  {}",
+                "{:<36} {:>7} {:>7} {:>7} {:>6} {:>6} {:>10.0}  {}",
                 p.id,
                 p.y0,
                 p.z0,
                 p.x_end,
                 p.capillary,
                 p.reduced_volume,
+                n,
                 w.join(", ")
             );
         }
+        println!(
+            "about {steps:.3e} steps in this shard at dt = {dt} η a³/κ (R12.x advancing at Ca·y0; the close passages add more)"
+        );
         return Ok(Tally::default());
     }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

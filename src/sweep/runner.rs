@@ -140,7 +140,11 @@ pub fn point_state(dir: &Path, point: &SweepPoint) -> PointState {
 /// The last non-empty lines of a child's stderr (its error message).
 fn tail(stderr: &[u8]) -> String {
     let text = String::from_utf8_lossy(stderr);
-    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && *l != "Caused by:")
+        .collect();
     let start = lines.len().saturating_sub(3);
     let t = lines[start..].join(" | ");
     if t.is_empty() {
