@@ -596,8 +596,8 @@ impl Manifest {
     }
 
     /// The manifest as pretty JSON.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        Ok(serde_json::to_string_pretty(self)? + "\n")
     }
 
     /// Reads `dir/sweep.json`; [`SweepError::NoManifest`] if it does not exist.
@@ -629,7 +629,12 @@ impl Manifest {
             source,
         })?;
         write(dir.join(SCENE_FILE), &self.base_scene)?;
-        write(dir.join(MANIFEST_FILE), &self.to_json())
+        let path = dir.join(MANIFEST_FILE);
+        let json = self.to_json().map_err(|e| SweepError::Write {
+            path: path.clone(),
+            source: std::io::Error::other(e),
+        })?;
+        write(path, &json)
     }
 
     /// Number of points per region (a point on a region boundary counts in each).

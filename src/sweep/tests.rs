@@ -140,13 +140,16 @@ fn bad_shard_specs_are_clear_errors() {
 fn manifest_round_trips_through_json_and_rejects_other_formats() {
     let m = paper_manifest();
     let path = Path::new("sweep.json");
-    let back = Manifest::from_json(&m.to_json(), path).expect("parses");
+    let back = Manifest::from_json(&m.to_json().expect("serialises"), path).expect("parses");
     assert_eq!(back, m);
     assert_eq!(
         back.point_scene(&back.points[3]).expect("scene").pair.y0,
         m.points[3].y0
     );
-    let other = m.to_json().replace(MANIFEST_FORMAT, "vesipair-sweep/0");
+    let other = m
+        .to_json()
+        .expect("serialises")
+        .replace(MANIFEST_FORMAT, "vesipair-sweep/0");
     let e = Manifest::from_json(&other, path)
         .expect_err("format")
         .to_string();
