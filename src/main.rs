@@ -712,10 +712,14 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
         rec.overhead_range_percent.1
     );
     println!(
-        "  log: {:.1} kB/step on disk ({:.1} kB/step of messages, zstd level {}); writer thread busy {:.2} ms/step, {:.0} MB/s of messages",
+        "  log: {:.1} kB/step on disk ({:.1} kB/step of messages, {}); writer thread busy {:.2} ms/step, {:.0} MB/s of messages",
         rec.file_bytes_per_step / 1e3,
         rec.payload_bytes_per_step / 1e3,
-        scene.record.compression_level,
+        match scene.record.compression {
+            vesipair::scene::LogCompression::Zstd =>
+                format!("zstd level {}", scene.record.compression_level),
+            other => other.as_str().to_string(),
+        },
         rec.writer_busy_ms_per_step,
         rec.writer_mb_per_s
     );
@@ -754,6 +758,7 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
                 "writer_mb_per_s": rec.writer_mb_per_s,
                 "observe_ms_per_step": rec.observe_ms, "finish_ms": rec.finish_ms,
                 "viz_every": scene.record.viz_every,
+                "compression": scene.record.compression.as_str(),
                 "compression_level": scene.record.compression_level,
                 "kb_per_message": rec.topics.iter().map(|(t, kb, _)| (t.clone(), *kb)).collect::<BTreeMap<_, _>>(),
             },

@@ -60,40 +60,14 @@ impl Chart {
         let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
         let sy = |y: f64| h - b - (y - y0) / (y1 - y0) * (h - t - b);
         let mut s = String::new();
-        let _ = writeln!(
-            s,
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+        frame_svg(
+            &mut s,
+            (w, h),
+            (l, r, t, b),
+            self.x_range,
+            self.y_range,
+            &self.title,
         );
-        let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
-            w / 2.0,
-            esc(&self.title)
-        );
-        for tx in ticks(x0, x1) {
-            let _ = writeln!(
-                s,
-                r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#ddd"/><text x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
-                sx(tx),
-                t,
-                h - b,
-                h - b + 16.0,
-                fmt_tick(tx)
-            );
-        }
-        for ty in ticks(y0, y1) {
-            let _ = writeln!(
-                s,
-                r##"<line x1="{1:.1}" y1="{0:.1}" x2="{2:.1}" y2="{0:.1}" stroke="#ddd"/><text x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
-                sy(ty),
-                l,
-                w - r,
-                l - 6.0,
-                sy(ty) + 4.0,
-                fmt_tick(ty)
-            );
-        }
         let _ = writeln!(
             s,
             r#"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="black"/>"#,
@@ -210,6 +184,54 @@ fn ramp(t: f64) -> String {
     )
 }
 
+/// Opens an SVG document of `size` px with plot margins `(left, right, top, bottom)`: white
+/// background, `title`, and the x and y grid lines with their tick labels.
+fn frame_svg(
+    s: &mut String,
+    (w, h): (f64, f64),
+    (l, r, t, b): (f64, f64, f64, f64),
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    title: &str,
+) {
+    let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
+    let sy = |y: f64| h - b - (y - y0) / (y1 - y0) * (h - t - b);
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
+        w / 2.0,
+        esc(title)
+    );
+    for tx in ticks(x0, x1) {
+        let _ = writeln!(
+            s,
+            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#ddd"/><text x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
+            sx(tx),
+            t,
+            h - b,
+            h - b + 16.0,
+            fmt_tick(tx)
+        );
+    }
+    for ty in ticks(y0, y1) {
+        let _ = writeln!(
+            s,
+            r##"<line x1="{1:.1}" y1="{0:.1}" x2="{2:.1}" y2="{0:.1}" stroke="#ddd"/><text x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
+            sy(ty),
+            l,
+            w - r,
+            l - 6.0,
+            sy(ty) + 4.0,
+            fmt_tick(ty)
+        );
+    }
+}
+
 impl ValueMap {
     /// Renders the map as a standalone SVG document (640 × 480 px).
     pub fn to_svg(&self) -> String {
@@ -232,40 +254,14 @@ impl ValueMap {
         };
         let color = |v: f64| ramp((v.log10() - lmin) / (lmax - lmin));
         let mut s = String::new();
-        let _ = writeln!(
-            s,
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+        frame_svg(
+            &mut s,
+            (w, h),
+            (l, r, t, b),
+            self.x_range,
+            self.y_range,
+            &self.title,
         );
-        let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
-            w / 2.0,
-            esc(&self.title)
-        );
-        for tx in ticks(x0, x1) {
-            let _ = writeln!(
-                s,
-                r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#eee"/><text x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
-                sx(tx),
-                t,
-                h - b,
-                h - b + 16.0,
-                fmt_tick(tx)
-            );
-        }
-        for ty in ticks(y0, y1) {
-            let _ = writeln!(
-                s,
-                r##"<line x1="{1:.1}" y1="{0:.1}" x2="{2:.1}" y2="{0:.1}" stroke="#eee"/><text x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
-                sy(ty),
-                l,
-                w - r,
-                l - 6.0,
-                sy(ty) + 4.0,
-                fmt_tick(ty)
-            );
-        }
         for &(x, y, v) in self
             .points
             .iter()

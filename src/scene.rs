@@ -300,6 +300,30 @@ impl Default for Guard {
     }
 }
 
+/// How the run log's chunks are compressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogCompression {
+    /// zstd at `record.compression_level`.
+    Zstd,
+    /// LZ4 frames (fast mode): less CPU than zstd, larger files.
+    #[default]
+    Lz4,
+    /// Uncompressed chunks.
+    None,
+}
+
+impl LogCompression {
+    /// The TOML spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LogCompression::Zstd => "zstd",
+            LogCompression::Lz4 => "lz4",
+            LogCompression::None => "none",
+        }
+    }
+}
+
 /// What the run log records and how often (see README, "The log").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -314,7 +338,9 @@ pub struct Record {
     pub checkpoint_every: u64,
     /// Complete chunks reach the disk at least this often (s of wall time), > 0.
     pub flush_seconds: f64,
-    /// zstd level of the log's chunks, 1..=19.
+    /// Compression of the log's chunks: zstd, lz4 or none.
+    pub compression: LogCompression,
+    /// zstd level of the log's chunks, 1..=19 (unused by lz4 and none).
     pub compression_level: u32,
 }
 
@@ -325,6 +351,7 @@ impl Default for Record {
             viz_every: 10,
             checkpoint_every: 200,
             flush_seconds: 2.0,
+            compression: LogCompression::Lz4,
             compression_level: 1,
         }
     }

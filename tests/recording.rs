@@ -1,7 +1,8 @@
 //! The run log: a run killed with SIGKILL or stopped with Ctrl-C leaves a readable log,
 //! `vesipair resume` completes it with the uninterrupted run's result bit for bit, and
 //! `vesipair inspect` handles truncated and non-MCAP files.
-use std::path::{Path, PathBuf};
+use crate::common::Dir;
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 use vesipair::proto::v1;
@@ -23,26 +24,6 @@ const SCENE: [&str; 10] = [
     "--set",
     "record.flush_seconds=0.2",
 ];
-
-struct Dir(PathBuf);
-
-impl Dir {
-    fn new(name: &str) -> Dir {
-        let d = std::env::temp_dir().join(format!("vesipair-test-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("temp dir");
-        Dir(d)
-    }
-    fn file(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn vesipair() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_vesipair"));

@@ -2,9 +2,10 @@
 //! A at spacing 1 without the y0 = 0.1 line: 6 points, x from −3 to 3 a): shards cover
 //! the lattice once, an interrupted sweep resumes without redoing finished points, the
 //! diffusion tool integrates the result.
+use crate::common::Dir;
 use std::collections::BTreeMap;
 use std::os::unix::process::CommandExt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 use vesipair::replay::resume::resume_point;
@@ -33,23 +34,6 @@ const LATTICE: [&str; 20] = [
     "--threads",
     "1",
 ];
-
-struct Dir(PathBuf);
-
-impl Dir {
-    fn new(name: &str) -> Dir {
-        let d = std::env::temp_dir().join(format!("vesipair-test-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("temp dir");
-        Dir(d)
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn sweep(dir: &Dir, extra: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_vesipair"));

@@ -115,6 +115,19 @@ pub fn completed(log: &Log) -> bool {
         .is_some_and(|s| s == "complete")
 }
 
+/// At most about `max` of `points`, evenly spread, first and last kept: chart series stay
+/// small files whatever the run length.
+pub fn thin<T: Clone>(points: &[T], max: usize) -> Vec<T> {
+    let stride = points.len().div_ceil(max.max(1)).max(1);
+    let mut out: Vec<T> = points.iter().step_by(stride).cloned().collect();
+    if let Some(last) = points.last() {
+        if (points.len() - 1) % stride != 0 {
+            out.push(last.clone());
+        }
+    }
+    out
+}
+
 /// Distinct colours for chart series.
 pub const PALETTE: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",

@@ -225,6 +225,7 @@ fn main() -> Result<()> {
         let mut series = Vec::new();
         for (k, ((name, _, tr, _, _, all), offset)) in runs.iter().zip(&f.offsets).enumerate() {
             let color = common::PALETTE[k % common::PALETTE.len()];
+            let all = common::thin(all, 400);
             series.push(Series {
                 label: format!("recorded {name}"),
                 points: all.clone(),

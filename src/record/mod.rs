@@ -13,7 +13,7 @@ mod viz;
 use crate::geometry::Moments;
 use crate::mesh::{Topology, Vec3};
 use crate::proto::{self, v1};
-use crate::scene::Scene;
+use crate::scene::{LogCompression, Scene};
 use crate::sim::{Observer, ObserverError, State, StepReport};
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
@@ -59,6 +59,7 @@ pub struct RecordOptions {
     pub viz_every: u64,
     pub checkpoint_every: u64,
     pub flush_seconds: f64,
+    pub compression: crate::scene::LogCompression,
     pub compression_level: u32,
 }
 
@@ -69,6 +70,7 @@ impl From<&crate::scene::Record> for RecordOptions {
             viz_every: r.viz_every,
             checkpoint_every: r.checkpoint_every,
             flush_seconds: r.flush_seconds,
+            compression: r.compression,
             compression_level: r.compression_level,
         }
     }
@@ -234,8 +236,16 @@ impl Recorder {
             source,
         };
         let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(options.compression_level)
+            .compression(match options.compression {
+                LogCompression::Zstd => Some(mcap::Compression::Zstd),
+                LogCompression::Lz4 => Some(mcap::Compression::Lz4),
+                LogCompression::None => None,
+            })
+            .compression_level(match options.compression {
+                LogCompression::Zstd => options.compression_level,
+                // lz4's fast mode
+                _ => 0,
+            })
             .compression_threads(0)
             .chunk_size(Some(1 << 20))
             .profile("")
