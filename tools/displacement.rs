@@ -97,12 +97,9 @@ fn main() -> Result<()> {
     // interaction curves: groups of equal z0/R0 (to 1e-3), Ca and ν
     let mut groups: BTreeMap<String, Vec<&Row>> = BTreeMap::new();
     for r in &rows {
-        let key = format!(
-            "z0/R0 = {:.3}, Ca = {}, ν = {}",
-            r.z0 / r.r0,
-            r.capillary,
-            r.nu
-        );
+        // rounded to 1e-3, and + 0.0 turns −0.000 (a round-off negative z0) into 0.000
+        let z = (1e3 * r.z0 / r.r0).round() / 1e3 + 0.0;
+        let key = format!("z0/R0 = {z:.3}, Ca = {}, ν = {}", r.capillary, r.nu);
         groups.entry(key).or_default().push(r);
     }
     let mut fits = Vec::new();
