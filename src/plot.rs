@@ -68,25 +68,7 @@ impl Chart {
             self.y_range,
             &self.title,
         );
-        let _ = writeln!(
-            s,
-            r#"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="black"/>"#,
-            w - l - r,
-            h - t - b
-        );
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-            (l + w - r) / 2.0,
-            h - 12.0,
-            esc(&self.x_label)
-        );
-        let _ = writeln!(
-            s,
-            r#"<text transform="translate(18 {}) rotate(-90)" text-anchor="middle">{}</text>"#,
-            (t + h - b) / 2.0,
-            esc(&self.y_label)
-        );
+        axes_svg(&mut s, (w, h), (l, r, t, b), &self.x_label, &self.y_label);
         for (k, ser) in self.series.iter().enumerate() {
             let pts: Vec<String> = ser
                 .points
@@ -232,6 +214,35 @@ fn frame_svg(
     }
 }
 
+/// The plot area's frame and the axis labels (see [`frame_svg`] for the arguments).
+fn axes_svg(
+    s: &mut String,
+    (w, h): (f64, f64),
+    (l, r, t, b): (f64, f64, f64, f64),
+    x_label: &str,
+    y_label: &str,
+) {
+    let _ = writeln!(
+        s,
+        r#"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="black"/>"#,
+        w - l - r,
+        h - t - b
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        (l + w - r) / 2.0,
+        h - 12.0,
+        esc(x_label)
+    );
+    let _ = writeln!(
+        s,
+        r#"<text transform="translate(18 {}) rotate(-90)" text-anchor="middle">{}</text>"#,
+        (t + h - b) / 2.0,
+        esc(y_label)
+    );
+}
+
 impl ValueMap {
     /// Renders the map as a standalone SVG document (640 × 480 px).
     pub fn to_svg(&self) -> String {
@@ -284,25 +295,7 @@ impl ValueMap {
                 );
             }
         }
-        let _ = writeln!(
-            s,
-            r#"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="black"/>"#,
-            w - l - r,
-            h - t - b
-        );
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-            (l + w - r) / 2.0,
-            h - 12.0,
-            esc(&self.x_label)
-        );
-        let _ = writeln!(
-            s,
-            r#"<text transform="translate(18 {}) rotate(-90)" text-anchor="middle">{}</text>"#,
-            (t + h - b) / 2.0,
-            esc(&self.y_label)
-        );
+        axes_svg(&mut s, (w, h), (l, r, t, b), &self.x_label, &self.y_label);
         // colour bar: log10 of the value
         let (bx, bh) = (w - r + 25.0, h - t - b);
         let n = 40;
