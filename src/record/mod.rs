@@ -4,8 +4,8 @@
 //!
 //! Conventions (README, "The log"): `log_time = publish_time = round(t · 1e9)` with `t`
 //! the simulation time in η a³/κ, `sequence = step`, and every message carries its exact
-//! step and time. Encoding and compression run on a writer thread, so the solver only
-//! pays for building the messages.
+//! step and time. The solver's thread builds and encodes a step's messages and hands them
+//! over in one batch; compression and writing run on a writer thread.
 
 pub mod topics;
 mod viz;
