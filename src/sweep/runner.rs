@@ -117,14 +117,10 @@ pub fn point_state(dir: &Path, point: &SweepPoint) -> PointState {
             None => PointState::Missing,
         };
     }
-    let log = match Log::open(&log_path) {
-        Ok(l) => l,
-        Err(e) => return PointState::Unreadable(e.to_string()),
+    let status = match log_status(&log_path) {
+        Ok(s) => s,
+        Err(e) => return PointState::Unreadable(e),
     };
-    let status = log
-        .metadata("summary")
-        .and_then(|m| m.get("status"))
-        .cloned();
     match status.as_deref() {
         Some("complete") => PointState::Complete,
         Some("failed") => PointState::Failed(
@@ -135,6 +131,16 @@ pub fn point_state(dir: &Path, point: &SweepPoint) -> PointState {
             None => PointState::Interrupted,
         },
     }
+}
+
+/// The `status` of the log's `summary` metadata record (complete, interrupted, failed;
+/// `None` for a log that never got one, e.g. a killed run), or why the log is unreadable.
+fn log_status(path: &Path) -> Result<Option<String>, String> {
+    let log = Log::open(path).map_err(|e| e.to_string())?;
+    Ok(log
+        .metadata("summary")
+        .and_then(|m| m.get("status"))
+        .cloned())
 }
 
 /// The last non-empty lines of a child's stderr (its error message).
@@ -261,8 +267,12 @@ fn run_point(opts: &RunOptions, point: &SweepPoint, act: Action) -> Outcome {
     match point_state(dir, point) {
         PointState::Complete if act == Action::Resume => Outcome::Resumed,
         PointState::Complete => Outcome::Done,
-        // stopped by Ctrl-C (the log says interrupted) or killed by a signal: resumable
-        PointState::Interrupted if out.status.code().is_none() || was_interrupt(&out.stderr) => {
+        // stopped by Ctrl-C (the log's summary says interrupted) or killed by a signal:
+        // resumable
+        PointState::Interrupted
+            if out.status.code().is_none()
+                || log_status(&log).is_ok_and(|s| s.as_deref() == Some("interrupted")) =>
+        {
             Outcome::Interrupted
         }
         _ => {
@@ -271,11 +281,6 @@ fn run_point(opts: &RunOptions, point: &SweepPoint, act: Action) -> Outcome {
             Outcome::Failed(why)
         }
     }
-}
-
-fn was_interrupt(stderr: &[u8]) -> bool {
-    let t = String::from_utf8_lossy(stderr);
-    t.contains("interrupted") || t.contains("interrupt:")
 }
 
 /// Runs the points of `opts.shard`; `keep_going` is polled before each point starts
