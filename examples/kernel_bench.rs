@@ -6,12 +6,14 @@
 //! random forces), times every available [`KernelPath`] with 1 and 2 rayon threads (best of
 //! several repetitions) and prints ms per sum, pairs per second (N²/time) and the speed
 //! ratio to `Scalar` at the same thread count. Also times `stokeslet_sum2` (two densities
-//! in one pass) on the best path.
+//! in one pass) on the best path, and the mixed-precision sum
+//! (`vesipair::stokes::mixed`, two source groups of N/2 as two membranes would be).
 
 use std::time::Instant;
 use vesipair::stokes::kernel::{
     best_path, stokeslet_sum2_with, stokeslet_sum_with, KernelPath, Soa,
 };
+use vesipair::stokes::mixed::stokeslet_sum_mixed;
 
 /// SplitMix64, so the example needs no extra dependencies.
 struct Rng(u64);
@@ -84,6 +86,14 @@ fn main() {
                 })
             });
             rows.push((format!("{:?} sum2", best_path()), t2));
+            let groups = [0..n / 2, n / 2..n];
+            let mut m = Soa::zeros(n);
+            let tm = pool.install(|| {
+                best_of(reps, || {
+                    stokeslet_sum_mixed(&pts, &pts, &fa, &groups, &mut m)
+                })
+            });
+            rows.push(("mixed".to_string(), tm));
             for (name, t) in rows {
                 println!(
                     "{:>6} {:>7} {:>10} {:>10.3} {:>14.3e} {:>8.2}x",

@@ -164,17 +164,24 @@ impl Moments {
 
 /// Smallest interior angle over all faces (radians): the mesh-quality guard.
 pub fn min_angle(topology: &Topology, positions: &[Vec3]) -> f64 {
-    let mut min = f64::INFINITY;
+    // the smallest angle has the largest cosine: one acos instead of one per corner
+    let mut max_cos = f64::NEG_INFINITY;
     for face in &topology.faces {
         for k in 0..3 {
             let p = positions[face[k]];
             let e1 = positions[face[(k + 1) % 3]] - p;
             let e2 = positions[face[(k + 2) % 3]] - p;
             let c = e1.dot(&e2) / (e1.norm() * e2.norm());
-            min = min.min(c.clamp(-1.0, 1.0).acos());
+            if c.is_nan() {
+                return f64::NAN;
+            }
+            max_cos = max_cos.max(c);
         }
     }
-    min
+    if topology.faces.is_empty() {
+        return f64::INFINITY;
+    }
+    max_cos.clamp(-1.0, 1.0).acos()
 }
 
 /// Second moment of the vertex cloud about the centroid, weighted by dual areas

@@ -4,13 +4,13 @@
 use crate::bending::BendingScheme;
 use crate::geometry::cross_section;
 use crate::mesh::{prolate_vesicle, MeshError, Vec3};
-use crate::scene::{BendingSchemeName, Scene};
+use crate::scene::{BendingSchemeName, IntegratorName, KernelPrecisionName, Scene};
 use crate::sim::relax::RelaxSettings;
 use crate::sim::{
-    overlapping, Guard, Observer, ObserverError, SimError, Simulation, State, StepParams,
-    StepReport, Vesicle,
+    overlapping, Guard, Integrator, Observer, ObserverError, SimError, Simulation, State,
+    StepParams, StepReport, Vesicle,
 };
-use crate::stokes::QuadratureOptions;
+use crate::stokes::{QuadratureOptions, SumPrecision};
 use crate::tension::TensionOptions;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -27,6 +27,10 @@ pub fn step_params(scene: &Scene) -> StepParams {
         },
         quadrature: QuadratureOptions {
             near_field_edges: s.near_field_edges,
+            precision: match s.kernel_precision {
+                KernelPrecisionName::F64 => SumPrecision::F64,
+                KernelPrecisionName::Mixed => SumPrecision::Mixed,
+            },
             ..Default::default()
         },
         tension: TensionOptions {
@@ -41,11 +45,17 @@ pub fn step_params(scene: &Scene) -> StepParams {
         volume_correction: true,
         preconditioner_refresh: u64::from(s.preconditioner_refresh),
         preconditioner_iterations: 6,
+        tension_extrapolation: s.tension_extrapolation,
+        integrator: match scene.time.integrator {
+            IntegratorName::Euler => Integrator::Euler,
+            IntegratorName::Ab2 => Integrator::AdamsBashforth2,
+        },
         quadrature_drift: 0.02,
         guard: Guard {
             max_velocity: scene.guard.max_velocity,
             min_angle: scene.guard.min_angle_degrees.to_radians(),
             min_gap: scene.guard.min_gap,
+            oscillation_steps: scene.guard.oscillation_steps,
         },
     }
 }

@@ -171,6 +171,29 @@ pub struct Time {
     pub dt: f64,
     /// Hard cap on the number of pair-stage steps, > 0.
     pub max_steps: u64,
+    /// Time integrator: `euler` (first order) or `ab2` (Adams–Bashforth, second order).
+    pub integrator: IntegratorName,
+}
+
+/// Name of the time integrator (the implementation lives in `sim`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorName {
+    /// Forward Euler.
+    #[default]
+    Euler,
+    /// Second-order Adams–Bashforth.
+    Ab2,
+}
+
+impl IntegratorName {
+    /// The TOML spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            IntegratorName::Euler => "euler",
+            IntegratorName::Ab2 => "ab2",
+        }
+    }
 }
 
 impl Default for Time {
@@ -178,6 +201,7 @@ impl Default for Time {
         Time {
             dt: 1e-4,
             max_steps: 2_000_000,
+            integrator: IntegratorName::Euler,
         }
     }
 }
@@ -231,12 +255,35 @@ impl BendingSchemeName {
     }
 }
 
+/// Arithmetic of the direct Stokeslet point sum (the implementation lives in `stokes`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelPrecisionName {
+    /// Every pair in double precision.
+    #[default]
+    F64,
+    /// Pairs in single precision about per-membrane origins, sums in double precision.
+    Mixed,
+}
+
+impl KernelPrecisionName {
+    /// The TOML spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            KernelPrecisionName::F64 => "f64",
+            KernelPrecisionName::Mixed => "mixed",
+        }
+    }
+}
+
 /// Numerical parameters of the boundary-integral solver.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Solver {
     /// Bending-force discretisation.
     pub bending_scheme: BendingSchemeName,
+    /// Arithmetic of the direct point sum: `f64`, or `mixed` (f32 pairs, f64 sums).
+    pub kernel_precision: KernelPrecisionName,
     /// Relative residual of the iterative tension solve, in (0, 1).
     pub tension_tolerance: f64,
     /// Iteration cap of the tension solve, > 0.
@@ -254,6 +301,9 @@ pub struct Solver {
     pub contact_strength: f64,
     /// Steps between rebuilds of the tension preconditioner, > 0.
     pub preconditioner_refresh: u32,
+    /// Start each tension solve from the linear extrapolation of the last two steps'
+    /// tensions (fewer iterations); `false` starts from the last tension.
+    pub tension_extrapolation: bool,
     /// Rayon threads; 0 = all cores.
     pub threads: usize,
 }
@@ -262,6 +312,7 @@ impl Default for Solver {
     fn default() -> Self {
         Solver {
             bending_scheme: BendingSchemeName::Julicher,
+            kernel_precision: KernelPrecisionName::F64,
             tension_tolerance: 1e-8,
             tension_max_iterations: 100,
             area_relaxation_time: 0.05,
@@ -270,6 +321,7 @@ impl Default for Solver {
             contact_range: 1.0,
             contact_strength: 50.0,
             preconditioner_refresh: 100,
+            tension_extrapolation: true,
             threads: 0,
         }
     }
@@ -286,6 +338,9 @@ pub struct Guard {
     pub min_angle_degrees: f64,
     /// The run stops when the gap between the membranes falls below this (a); ≥ 0.
     pub min_gap: f64,
+    /// The run fails when the vertex velocities reverse direction and grow in this many
+    /// consecutive steps (an explicit integrator past its stability limit); 0 disables.
+    pub oscillation_steps: u32,
 }
 
 impl Guard {}
@@ -296,6 +351,7 @@ impl Default for Guard {
             max_velocity: 1000.0,
             min_angle_degrees: 5.0,
             min_gap: 0.0,
+            oscillation_steps: 8,
         }
     }
 }
@@ -612,7 +668,8 @@ impl Scene {
     pub fn relax_canonical(&self, index: usize) -> String {
         let v = self.vesicle(index);
         let (r, s) = (&self.relax, &self.solver);
-        let mut out = String::from("vesipair relax key v1\n");
+        // v2: the tension solve starts from an extrapolation (solver.tension_extrapolation)
+        let mut out = String::from("vesipair relax key v2\n");
         let mut float = |k: &str, x: f64| {
             let _ = writeln!(out, "{k}={:016x}", x.to_bits());
         };
@@ -634,6 +691,18 @@ impl Scene {
         float("solver.contact_strength", s.contact_strength);
         let _ = writeln!(out, "vesicle.mesh_level={}", v.mesh_level);
         let _ = writeln!(out, "solver.bending_scheme={}", s.bending_scheme.as_str());
+        if self.time.integrator != IntegratorName::Euler {
+            // only written when not the default, so that existing cache keys stay valid
+            let _ = writeln!(out, "time.integrator={}", self.time.integrator.as_str());
+        }
+        if s.kernel_precision != KernelPrecisionName::F64 {
+            // only written when not the default, so that existing cache keys stay valid
+            let _ = writeln!(
+                out,
+                "solver.kernel_precision={}",
+                s.kernel_precision.as_str()
+            );
+        }
         let _ = writeln!(
             out,
             "solver.tension_max_iterations={}",
@@ -643,6 +712,11 @@ impl Scene {
             out,
             "solver.preconditioner_refresh={}",
             s.preconditioner_refresh
+        );
+        let _ = writeln!(
+            out,
+            "solver.tension_extrapolation={}",
+            s.tension_extrapolation
         );
         out
     }
@@ -1169,6 +1243,8 @@ mod tests {
         assert_ne!(with(&["time.dt=2e-4"]).relax_key(0), key);
         assert_ne!(with(&["flow.capillary=10"]).relax_key(0), key);
         assert_ne!(with(&["solver.bending_scheme=cotangent"]).relax_key(0), key);
+        assert_ne!(with(&["solver.kernel_precision=mixed"]).relax_key(0), key);
+        assert_ne!(with(&["time.integrator=ab2"]).relax_key(0), key);
         assert_ne!(with(&["relax.window_strain=3"]).relax_key(0), key);
         assert_eq!(with(&["pair.y0=1.5"]).relax_key(0), key);
         assert_eq!(with(&["solver.threads=4"]).relax_key(0), key);

@@ -72,7 +72,7 @@ pub enum TensionError {
 
 /// The membranes of a scene as the tension problem sees them.
 pub struct TensionProblem<'a> {
-    pub operator: &'a SingleLayer,
+    pub operator: &'a SingleLayer<'a>,
     pub surfaces: &'a [SurfaceRef<'a>],
 }
 

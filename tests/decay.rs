@@ -32,11 +32,14 @@ pub fn params(capillary: f64, dt: f64, bending: BendingScheme) -> StepParams {
         volume_correction: true,
         preconditioner_refresh: 50,
         preconditioner_iterations: 6,
+        tension_extrapolation: true,
+        integrator: vesipair::sim::Integrator::Euler,
         quadrature_drift: 0.02,
         guard: Guard {
             max_velocity: 1e3,
             min_angle: 5f64.to_radians(),
             min_gap: 0.0,
+            oscillation_steps: 8,
         },
     }
 }

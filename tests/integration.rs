@@ -3,5 +3,6 @@ mod common;
 mod decay;
 mod recording;
 mod runs;
+mod stability;
 mod stokes_sphere;
 mod sweep;

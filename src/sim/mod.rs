@@ -87,10 +87,35 @@ pub struct StepParams {
     /// solve needs more than `preconditioner_iterations` iterations).
     pub preconditioner_refresh: u64,
     pub preconditioner_iterations: usize,
+    /// Start each tension solve from the linear extrapolation `ζⁿ + (ζⁿ − ζⁿ⁻¹)` instead
+    /// of `ζⁿ` (fewer GMRES iterations; the converged result differs only within the
+    /// solve's tolerance).
+    pub tension_extrapolation: bool,
+    pub integrator: Integrator,
     /// A membrane's self quadrature (singular corrections, `S_h[n]`) is reused until a
     /// vertex has moved this many mean edge lengths relative to its centroid.
     pub quadrature_drift: f64,
     pub guard: Guard,
+}
+
+/// Reversals of the velocity change below `OSCILLATION_NOISE · (1 + Ca)` (rms) are noise.
+const OSCILLATION_NOISE: f64 = 1e-4;
+/// A run of reversals is an instability once it has grown by this factor ...
+const OSCILLATION_GROWTH: f64 = 2.0;
+/// ... or has stayed above `OSCILLATION_LARGE · (1 + Ca)` (rms) throughout.
+const OSCILLATION_LARGE: f64 = 1e-2;
+
+/// Time integrator of the vertex positions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Forward Euler, `xⁿ⁺¹ = xⁿ + dt vⁿ` (first order).
+    #[default]
+    Euler,
+    /// Second-order Adams–Bashforth, `xⁿ⁺¹ = xⁿ + dt (3/2 vⁿ − 1/2 vⁿ⁻¹)`: one velocity
+    /// evaluation per step like Euler, error O(dt²); its stability interval on the
+    /// negative real axis is half Euler's. The first step, and the first after
+    /// [`Simulation::reset_caches`], is an Euler step.
+    AdamsBashforth2,
 }
 
 /// Limits of the blow-up guard.
@@ -102,6 +127,13 @@ pub struct Guard {
     pub min_angle: f64,
     /// Smallest allowed gap between two membranes (a).
     pub min_gap: f64,
+    /// Time-step instability: the run fails when, for this many consecutive steps, the
+    /// step-to-step change of the vertex velocities `dⁿ = vⁿ − vⁿ⁻¹` reverses direction
+    /// (`dⁿ·dⁿ⁻¹ < −½ |dⁿ||dⁿ⁻¹|`, rms above `1e-4 (1 + Ca)`) and the oscillation has
+    /// either grown ×2 or stayed above `1e-2 (1 + Ca)` rms throughout: the signature of an
+    /// explicit integrator beyond its stability limit (growing, or saturated in a limit
+    /// cycle). A smooth run has `dⁿ·dⁿ⁻¹ > 0`. 0 disables.
+    pub oscillation_steps: u32,
 }
 
 /// The simulated system.
@@ -231,6 +263,19 @@ pub struct Simulation {
     pub quadrature_rebuilds: u64,
     /// No cached solver data carried into the next step (new or just reset).
     fresh_caches: bool,
+    /// Change of the tension over the last step (global numbering), the predictor of the
+    /// next: the solve starts from `ζⁿ + (ζⁿ − ζⁿ⁻¹)`, so that the residual it removes is
+    /// O(dt²) rather than O(dt). A cache: dropped by [`Simulation::reset_caches`].
+    tension_change: Option<Vec<f64>>,
+    /// Vertex velocities applied in the last step (global numbering), for
+    /// [`Integrator::AdamsBashforth2`]. A cache: dropped by [`Simulation::reset_caches`].
+    last_velocity: Option<Vec<Vec3>>,
+    /// `dⁿ⁻¹ = vⁿ⁻¹ − vⁿ⁻²` and the number of consecutive growing reversals so far, with
+    /// `|d|` when the run of reversals began (see [`Guard::oscillation_steps`]).
+    last_velocity_change: Option<Vec<Vec3>>,
+    reversals: u32,
+    reversal_start: f64,
+    reversal_min_rms: f64,
 }
 
 impl Simulation {
@@ -253,6 +298,12 @@ impl Simulation {
             iterations_after_rebuild: 0,
             quadrature_rebuilds: 0,
             fresh_caches: true,
+            tension_change: None,
+            last_velocity: None,
+            last_velocity_change: None,
+            reversals: 0,
+            reversal_start: 0.0,
+            reversal_min_rms: 0.0,
         }
     }
 
@@ -266,6 +317,10 @@ impl Simulation {
         self.self_quadrature.iter_mut().for_each(|q| *q = None);
         self.iterations_after_rebuild = 0;
         self.fresh_caches = true;
+        self.tension_change = None;
+        self.last_velocity = None;
+        self.last_velocity_change = None;
+        self.reversals = 0;
     }
 
     fn blow_up(&self, cause: String) -> SimError {
@@ -340,11 +395,17 @@ impl Simulation {
             operator: &op,
             surfaces: &surfaces,
         };
+        let predicted: Vec<f64> = match &self.tension_change {
+            Some(change) if p.tension_extrapolation && change.len() == n => change.clone(),
+            _ => vec![0.0; n],
+        };
         let zeta: Vec<f64> = self
             .state
             .vesicles
             .iter()
             .flat_map(|v| v.tension.iter().copied())
+            .zip(&predicted)
+            .map(|(z, d)| z + d)
             .collect();
         let mut tension_force = vec![Vec3::zeros(); n];
         problem.tension_force(&zeta, &mut tension_force);
@@ -450,12 +511,17 @@ impl Simulation {
         let mut area_drift = Vec::new();
         let mut volume_drift = Vec::new();
         let reg_rate = p.mesh_regularization * p.capillary.max(1.0);
+        let previous = match (&self.last_velocity, p.integrator) {
+            (Some(v), Integrator::AdamsBashforth2) if v.len() == n => Some(v.as_slice()),
+            _ => None,
+        };
+        let mut applied = Vec::with_capacity(n);
         for (k, v) in self.state.vesicles.iter_mut().enumerate() {
             let g = &geoms[k];
             let nk = counts[k];
             let uk = u[offset..offset + nk].to_vec();
             for (i, z) in v.tension.iter_mut().enumerate() {
-                *z += delta[offset + i];
+                *z += predicted[offset + i] + delta[offset + i];
             }
             let weight: f64 = g.vertex_areas.iter().sum();
             let mean_u = uk
@@ -464,8 +530,8 @@ impl Simulation {
                 .map(|(a, w)| a * *w)
                 .sum::<Vec3>()
                 / weight;
-            let topo = v.mesh.topology.clone();
-            let new_pos: Vec<Vec3> = (0..nk)
+            let topo = &v.mesh.topology;
+            let vertex_velocity: Vec<Vec3> = (0..nk)
                 .map(|i| {
                     let x = v.mesh.positions[i];
                     let nrm = g.vertex_normals[i];
@@ -475,10 +541,23 @@ impl Simulation {
                         nb.iter().map(|&j| v.mesh.positions[j]).sum::<Vec3>() / nb.len() as f64;
                     let lap = centre - x;
                     let tangential = (lap - nrm * nrm.dot(&lap)) * reg_rate;
-                    x + (mean_u + nrm * rel.dot(&nrm) + tangential) * p.dt
+                    mean_u + nrm * rel.dot(&nrm) + tangential
                 })
                 .collect();
-            v.mesh.positions = new_pos;
+            for (i, (x, w)) in v
+                .mesh
+                .positions
+                .iter_mut()
+                .zip(&vertex_velocity)
+                .enumerate()
+            {
+                let step = match previous {
+                    Some(prev) => w * 1.5 - prev[offset + i] * 0.5,
+                    None => *w,
+                };
+                *x += step * p.dt;
+            }
+            applied.extend(vertex_velocity);
             let g_new = Geometry::new(&v.mesh.topology, &v.mesh.positions);
             volume_drift.push(g_new.volume / v.reference_volume - 1.0);
             area_drift.push(g_new.area / v.reference_area - 1.0);
@@ -518,17 +597,18 @@ impl Simulation {
                 p.guard.min_gap
             )));
         }
-        let close = self
-            .state
-            .vesicles
-            .iter()
-            .map(|v| 2.0 * v.geometry().mean_edge)
-            .fold(0.0, f64::max);
+        // mean edges from the start of the step: they change by O(dt) within it
+        let close = geoms.iter().map(|g| 2.0 * g.mean_edge).fold(0.0, f64::max);
         if min_gap < close {
             if let Some((i, a, b, depth)) = overlap(&self.state.vesicles) {
                 return Err(self.blow_up(format!("the membranes overlap: vertex {i} of vesicle {} lies {depth:.2e} a inside vesicle {} (vertex–vertex gap {min_gap:.3e} a)", a + 1, b + 1)));
             }
         }
+        if let Some(err) = self.check_oscillation(&applied) {
+            return Err(err);
+        }
+        self.last_velocity = Some(applied);
+        self.tension_change = Some(predicted.iter().zip(&delta).map(|(a, b)| a + b).collect());
         self.state.step += 1;
         self.state.time += p.dt;
         timings.other = t3.elapsed().as_secs_f64();
@@ -548,6 +628,56 @@ impl Simulation {
             timings,
             fresh_caches: std::mem::replace(&mut self.fresh_caches, false),
         })
+    }
+
+    /// Updates the reversal count of [`Guard::oscillation_steps`] with this step's vertex
+    /// velocities; the blow-up error once the count is reached.
+    fn check_oscillation(&mut self, velocity: &[Vec3]) -> Option<SimError> {
+        let p = &self.params;
+        let change: Option<Vec<Vec3>> = self
+            .last_velocity
+            .as_ref()
+            .filter(|v| v.len() == velocity.len())
+            .map(|v| velocity.iter().zip(v).map(|(a, b)| a - b).collect());
+        let previous = std::mem::replace(&mut self.last_velocity_change, change);
+        let (Some(now), Some(before)) = (&self.last_velocity_change, previous) else {
+            self.reversals = 0;
+            return None;
+        };
+        let norm = |d: &[Vec3]| d.iter().map(|x| x.norm_squared()).sum::<f64>().sqrt();
+        let (a, b) = (norm(now), norm(&before));
+        let dot: f64 = now.iter().zip(&before).map(|(x, y)| x.dot(y)).sum();
+        let rms = a / (now.len().max(1) as f64).sqrt();
+        let scale = 1.0 + p.capillary;
+        if !(dot < -0.5 * a * b && rms > OSCILLATION_NOISE * scale) {
+            self.reversals = 0;
+            return None;
+        }
+        if self.reversals == 0 {
+            self.reversal_start = b;
+            self.reversal_min_rms = rms;
+        }
+        self.reversals += 1;
+        self.reversal_min_rms = self.reversal_min_rms.min(rms);
+        let growth = a / self.reversal_start;
+        let large = self.reversal_min_rms > OSCILLATION_LARGE * scale;
+        if p.guard.oscillation_steps > 0
+            && self.reversals >= p.guard.oscillation_steps
+            && (growth >= OSCILLATION_GROWTH || large)
+        {
+            let what = if growth >= OSCILLATION_GROWTH {
+                format!("grew ×{growth:.2}")
+            } else {
+                format!(
+                    "stayed above {OSCILLATION_LARGE:.0e}·(1 + Ca) (rms change {rms:.3e} κ/(η a²) per step)"
+                )
+            };
+            return Some(self.blow_up(format!(
+                "time-step instability: the vertex velocities reversed direction in each of the last {} steps and {what}: the explicit integrator is past its stability limit (guard.oscillation_steps = {})",
+                self.reversals, p.guard.oscillation_steps
+            )));
+        }
+        None
     }
 
     fn build_preconditioner(&self, problem: &TensionProblem) -> Result<Preconditioner, SimError> {
@@ -643,14 +773,19 @@ pub fn contact_forces(
 /// Lower bound of the gap between two membranes from their bounding spheres about the
 /// centroids (a); negative when the spheres intersect.
 fn bounding_gap(a: &Vesicle, ga: &Geometry, b: &Vesicle, gb: &Geometry) -> f64 {
-    let radius = |v: &Vesicle, g: &Geometry| {
+    bounding_gap_about(a, ga.centroid, b, gb.centroid)
+}
+
+/// [`bounding_gap`] with the spheres about given centres.
+fn bounding_gap_about(a: &Vesicle, ca: Vec3, b: &Vesicle, cb: Vec3) -> f64 {
+    let radius = |v: &Vesicle, c: Vec3| {
         v.mesh
             .positions
             .iter()
-            .map(|p| (p - g.centroid).norm())
+            .map(|p| (p - c).norm())
             .fold(0.0, f64::max)
     };
-    (ga.centroid - gb.centroid).norm() - radius(a, ga) - radius(b, gb)
+    (ca - cb).norm() - radius(a, ca) - radius(b, cb)
 }
 
 /// Closest point of the membrane `(positions, topology)` to `p`, searched over the
@@ -694,6 +829,14 @@ pub fn separate_membranes(vesicles: &mut [Vesicle], min_distance: f64) -> usize 
     for a in 0..vesicles.len() {
         for b in 0..vesicles.len() {
             if a == b {
+                continue;
+            }
+            let (ca, cb) = (
+                vesicles[a].moments().centroid,
+                vesicles[b].moments().centroid,
+            );
+            if bounding_gap_about(&vesicles[a], ca, &vesicles[b], cb) > min_distance {
+                // no vertex of a is near b's surface, nor inside it
                 continue;
             }
             let gb = vesicles[b].geometry();
@@ -788,8 +931,11 @@ pub fn min_gap(vesicles: &[Vesicle]) -> f64 {
     let mut gap = f64::INFINITY;
     for a in 0..vesicles.len() {
         for b in a + 1..vesicles.len() {
-            let (ga, gb) = (vesicles[a].geometry(), vesicles[b].geometry());
-            let bound = bounding_gap(&vesicles[a], &ga, &vesicles[b], &gb);
+            let (ca, cb) = (
+                vesicles[a].moments().centroid,
+                vesicles[b].moments().centroid,
+            );
+            let bound = bounding_gap_about(&vesicles[a], ca, &vesicles[b], cb);
             if bound > 1.0 {
                 // far apart: the bounding spheres are more than 1 a apart, so is the
                 // gap; report that lower bound and skip the O(N²) search

@@ -18,14 +18,17 @@
 //! vanish for exact quadrature. Velocities in κ/(η a²), η = 1.
 
 pub mod kernel;
+pub mod mixed;
 pub mod quadrature;
 
 use crate::geometry::{point_triangle_distance, Geometry};
 use crate::mesh::{Topology, Vec3};
 use kernel::{stokeslet_sum, Soa};
+use mixed::stokeslet_sum_mixed;
 use nalgebra::Matrix3;
 use quadrature::{duffy_rule, map_point, subdivided_rule, TrianglePoint};
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// The free-space Stokeslet tensor `G(r) = (1/8π)(I/|r| + r rᵀ/|r|³)` (η = 1).
 pub fn stokeslet(r: Vec3) -> Matrix3<f64> {
@@ -58,6 +61,20 @@ pub struct QuadratureOptions {
     pub max_subdivision: u32,
     /// Subtract `(f_i·n_i) S_h[n]_i` (the `∫ G·n = 0` identity).
     pub subtract_normal: bool,
+    /// Arithmetic of the vertex-rule point sum in [`SingleLayer::apply`] (the sparse
+    /// corrections are always `f64`).
+    pub precision: SumPrecision,
+}
+
+/// Arithmetic of the direct point sum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SumPrecision {
+    /// Every pair in `f64` ([`kernel::stokeslet_sum`]).
+    #[default]
+    F64,
+    /// Pairs in `f32` about per-membrane origins, sums in `f64`
+    /// ([`mixed::stokeslet_sum_mixed`]): about 1.8× faster, ≈ 1e-7 relative error.
+    Mixed,
 }
 
 impl Default for QuadratureOptions {
@@ -68,6 +85,7 @@ impl Default for QuadratureOptions {
             own_near_edges: 2.0,
             max_subdivision: 5,
             subtract_normal: true,
+            precision: SumPrecision::F64,
         }
     }
 }
@@ -148,38 +166,54 @@ impl SelfQuadrature {
 
 /// Matrix-free single-layer operator over all membranes of a scene (global vertex
 /// numbering: surface `s` occupies `offsets[s]..offsets[s + 1]`).
-pub struct SingleLayer {
+pub struct SingleLayer<'q> {
     offsets: Vec<usize>,
     points: Soa,
     normals: Vec<Vec3>,
     areas: Vec<f64>,
-    /// Corrections whose sources are on the target's own surface (global indices).
-    own_blocks: Blocks,
+    /// Each surface's self corrections (local indices), borrowed from the caller's cache
+    /// when reused from step to step.
+    own: Vec<Cow<'q, SelfQuadrature>>,
     /// Near-singular corrections from other surfaces (global indices).
     cross_blocks: Blocks,
     /// `S_h[n A]_i` over the own surface; zero if the subtraction is off.
     normal_residual: Vec<Vec3>,
     subtract: bool,
+    precision: SumPrecision,
     /// Number of (target, source triangle) pairs given the near-singular rule.
     pub near_pairs: usize,
 }
 
-impl SingleLayer {
+impl SingleLayer<'static> {
     /// Builds the operator for the current geometry, self corrections included.
     pub fn new(surfaces: &[SurfaceRef], options: &QuadratureOptions) -> Self {
-        let own: Vec<SelfQuadrature> = surfaces
+        let own: Vec<Cow<'static, SelfQuadrature>> = surfaces
             .iter()
-            .map(|s| SelfQuadrature::new(s, options))
+            .map(|s| Cow::Owned(SelfQuadrature::new(s, options)))
             .collect();
-        let refs: Vec<&SelfQuadrature> = own.iter().collect();
-        Self::with_self_quadrature(surfaces, &refs, options)
+        SingleLayer::build(surfaces, own, options)
     }
+}
 
-    /// Builds the operator from (possibly reused) self corrections; the near-singular
-    /// corrections between membranes are always recomputed.
+impl<'q> SingleLayer<'q> {
+    /// Builds the operator from (possibly reused) self corrections, borrowed for the
+    /// operator's lifetime; the near-singular corrections between membranes are always
+    /// recomputed.
     pub fn with_self_quadrature(
         surfaces: &[SurfaceRef],
-        own: &[&SelfQuadrature],
+        own: &[&'q SelfQuadrature],
+        options: &QuadratureOptions,
+    ) -> Self {
+        SingleLayer::build(
+            surfaces,
+            own.iter().map(|q| Cow::Borrowed(*q)).collect(),
+            options,
+        )
+    }
+
+    fn build(
+        surfaces: &[SurfaceRef],
+        own: Vec<Cow<'q, SelfQuadrature>>,
         options: &QuadratureOptions,
     ) -> Self {
         assert_eq!(surfaces.len(), own.len());
@@ -199,16 +233,9 @@ impl SingleLayer {
             .iter()
             .flat_map(|s| s.geometry.vertex_areas.iter().copied())
             .collect();
-        let mut own_blocks: Blocks = Vec::with_capacity(all_pos.len());
         let mut normal_residual = Vec::with_capacity(all_pos.len());
         for (s, q) in own.iter().enumerate() {
             assert_eq!(q.blocks.len(), surfaces[s].positions.len());
-            let off = offsets[s];
-            own_blocks.extend(
-                q.blocks
-                    .iter()
-                    .map(|b| b.iter().map(|(v, m)| (v + off, *m)).collect::<Vec<_>>()),
-            );
             normal_residual.extend(q.normal_residual.iter().copied());
         }
         let rules: Vec<Vec<TrianglePoint>> =
@@ -241,10 +268,11 @@ impl SingleLayer {
             points: Soa::from_vec3(&all_pos),
             normals,
             areas,
-            own_blocks,
+            own,
             cross_blocks,
             normal_residual,
             subtract: options.subtract_normal,
+            precision: options.precision,
             near_pairs,
         }
     }
@@ -276,14 +304,32 @@ impl SingleLayer {
         assert_eq!(forces.len(), self.len());
         let f = Soa::from_vec3(forces);
         let mut u = Soa::zeros(self.len());
-        stokeslet_sum(&self.points, &self.points, &f, &mut u);
-        out.par_iter_mut().enumerate().for_each(|(i, o)| {
-            let mut v = u.get(i);
-            for (j, b) in self.own_blocks[i].iter().chain(&self.cross_blocks[i]) {
-                v += b * forces[*j];
+        match self.precision {
+            SumPrecision::F64 => stokeslet_sum(&self.points, &self.points, &f, &mut u),
+            SumPrecision::Mixed => {
+                let groups: Vec<_> = (0..self.offsets.len() - 1).map(|s| self.range(s)).collect();
+                stokeslet_sum_mixed(&self.points, &self.points, &f, &groups, &mut u);
             }
-            *o = v;
-        });
+        }
+        for (s, q) in self.own.iter().enumerate() {
+            let off = self.offsets[s];
+            let range = self.range(s);
+            out[range.clone()]
+                .par_iter_mut()
+                .zip(&q.blocks)
+                .enumerate()
+                .for_each(|(k, (o, own))| {
+                    let i = off + k;
+                    let mut v = u.get(i);
+                    for (j, b) in own {
+                        v += b * forces[off + j];
+                    }
+                    for (j, b) in &self.cross_blocks[i] {
+                        v += b * forces[*j];
+                    }
+                    *o = v;
+                });
+        }
         self.subtract_normal(forces, out);
     }
 
@@ -305,8 +351,8 @@ impl SingleLayer {
                     v += stokeslet(xi - self.points.get(off + j)) * f;
                 }
             }
-            for (j, b) in &self.own_blocks[off + i] {
-                v += b * dense[j - off];
+            for (j, b) in &self.own[s].blocks[i] {
+                v += b * dense[*j];
             }
             if self.subtract {
                 let g = off + i;
