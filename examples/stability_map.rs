@@ -2,14 +2,15 @@
 //! the blow-up guard, against the h³ law of explicit bending.
 //!
 //! ```text
-//! cargo run --release --example stability_map -- [--levels 2,3,4] [--steps 300] [--out docs/stability_map]
+//! cargo run --release --example stability_map -- [--levels 2,3,4] [--integrators euler,ab2] [--steps 300] [--out docs/stability_map]
 //! ```
 //!
 //! For each level, one vesicle of the default scene (ν = 0.95, Ca = 50, its initial
 //! prolate shape: the limit is set by the mesh, not by the relaxed shape) is stepped
-//! `--steps` times with the explicit (forward Euler) integrator. A trial is *stable* when
-//! every step passes the guard (membrane speed, triangle angles, tension convergence) and
-//! *unstable* when the guard stops it. The bracket is found by doubling or halving from
+//! `--steps` times with each explicit integrator (forward Euler, Adams–Bashforth 2). A
+//! trial is *stable* when every step passes the guard (membrane speed, velocity
+//! oscillation, triangle angles, tension convergence) and *unstable* when the guard stops
+//! it. The bracket is found by doubling or halving from
 //! `1e-4 (h/h₃)³` and then bisected geometrically to 1 %. Writes `OUT.csv` and `OUT.svg`
 //! (log dt_max against log h, with the line `C h³` through the finest level).
 use anyhow::{bail, Context, Result};
@@ -20,12 +21,13 @@ use vesipair::scene::Scene;
 use vesipair::sim::{Simulation, State};
 
 /// One trial: `Ok(true)` if `steps` steps at `dt` pass the guard.
-fn stable(level: u32, dt: f64, steps: u64) -> Result<bool> {
+fn stable(integrator: &str, level: u32, dt: f64, steps: u64) -> Result<bool> {
     let scene = Scene::from_toml_str(
         Scene::DEFAULT_TOML,
         &[
             format!("vesicle.mesh_level={level}"),
             format!("time.dt={dt:e}"),
+            format!("time.integrator={integrator}"),
         ],
     )?;
     let v = initial_vesicle(&scene, 0)?;
@@ -44,6 +46,7 @@ fn stable(level: u32, dt: f64, steps: u64) -> Result<bool> {
 }
 
 struct Row {
+    integrator: String,
     level: u32,
     vertices: usize,
     mean_edge: f64,
@@ -55,6 +58,7 @@ struct Row {
 
 fn main() -> Result<()> {
     let mut levels = vec![2u32, 3];
+    let mut integrators = vec!["euler".to_string(), "ab2".to_string()];
     let mut steps = 300u64;
     let mut out = String::from("docs/stability_map");
     let mut args = std::env::args().skip(1);
@@ -69,67 +73,79 @@ fn main() -> Result<()> {
                     .collect::<Result<_, _>>()
                     .context("--levels: comma-separated integers (mesh levels 2 to 5)")?
             }
+            "--integrators" => {
+                integrators = args
+                    .next()
+                    .context("--integrators euler,ab2")?
+                    .split(',')
+                    .map(|s| s.trim().to_string())
+                    .collect()
+            }
             "--steps" => steps = args.next().context("--steps N")?.parse()?,
             "--out" => out = args.next().context("--out PATH (without extension)")?,
-            other => bail!("unknown argument {other}; expected --levels, --steps or --out"),
+            other => bail!(
+                "unknown argument {other}; expected --levels, --integrators, --steps or --out"
+            ),
         }
     }
     let mut rows = Vec::new();
-    for &level in &levels {
-        let t0 = Instant::now();
-        let s = Scene::from_toml_str(
-            Scene::DEFAULT_TOML,
-            &[format!("vesicle.mesh_level={level}")],
-        )?;
-        let v = initial_vesicle(&s, 0)?;
-        let h = v.geometry().mean_edge;
-        let h3 = 0.1514; // level-3 mean edge of this shape (a), only for the first guess
-        let mut trials = 0;
-        let mut probe = |dt: f64| -> Result<bool> {
-            trials += 1;
-            let ok = stable(level, dt, steps)?;
-            eprintln!(
-                "level {level}: dt = {dt:.4e} {}",
-                if ok { "stable" } else { "unstable" }
-            );
-            Ok(ok)
-        };
-        let guess = 1e-4 * (h / h3).powi(3);
-        let (mut lo, mut hi);
-        if probe(guess)? {
-            lo = guess;
-            hi = 2.0 * guess;
-            while probe(hi)? {
-                lo = hi;
-                hi *= 2.0;
-            }
-        } else {
-            hi = guess;
-            lo = 0.5 * guess;
-            while !probe(lo)? {
-                hi = lo;
-                lo *= 0.5;
-            }
-        }
-        while hi / lo > 1.01 {
-            let mid = (lo * hi).sqrt();
-            if probe(mid)? {
-                lo = mid;
+    for integrator in &integrators {
+        for &level in &levels {
+            let t0 = Instant::now();
+            let s = Scene::from_toml_str(
+                Scene::DEFAULT_TOML,
+                &[format!("vesicle.mesh_level={level}")],
+            )?;
+            let v = initial_vesicle(&s, 0)?;
+            let h = v.geometry().mean_edge;
+            let h3 = 0.1514; // level-3 mean edge of this shape (a), only for the first guess
+            let mut trials = 0;
+            let mut probe = |dt: f64| -> Result<bool> {
+                trials += 1;
+                let ok = stable(integrator, level, dt, steps)?;
+                eprintln!(
+                    "level {level}: dt = {dt:.4e} {}",
+                    if ok { "stable" } else { "unstable" }
+                );
+                Ok(ok)
+            };
+            let guess = 1e-4 * (h / h3).powi(3);
+            let (mut lo, mut hi);
+            if probe(guess)? {
+                lo = guess;
+                hi = 2.0 * guess;
+                while probe(hi)? {
+                    lo = hi;
+                    hi *= 2.0;
+                }
             } else {
-                hi = mid;
+                hi = guess;
+                lo = 0.5 * guess;
+                while !probe(lo)? {
+                    hi = lo;
+                    lo *= 0.5;
+                }
             }
-        }
-        let row = Row {
-            level,
-            vertices: v.mesh.n_vertices(),
-            mean_edge: h,
-            dt_max: lo,
-            dt_unstable: hi,
-            trials,
-            seconds: t0.elapsed().as_secs_f64(),
-        };
-        println!(
-            "level {level} ({} vertices, h = {h:.4} a): dt_max = {:.4e} (unstable at {:.4e}), dt_max/h³ = {:.4e}, {} trials of {steps} steps, {:.1} s",
+            while hi / lo > 1.01 {
+                let mid = (lo * hi).sqrt();
+                if probe(mid)? {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let row = Row {
+                integrator: integrator.clone(),
+                level,
+                vertices: v.mesh.n_vertices(),
+                mean_edge: h,
+                dt_max: lo,
+                dt_unstable: hi,
+                trials,
+                seconds: t0.elapsed().as_secs_f64(),
+            };
+            println!(
+            "{integrator} level {level} ({} vertices, h = {h:.4} a): dt_max = {:.4e} (unstable at {:.4e}), dt_max/h³ = {:.4e}, {} trials of {steps} steps, {:.1} s",
             row.vertices,
             row.dt_max,
             row.dt_unstable,
@@ -137,14 +153,16 @@ fn main() -> Result<()> {
             row.trials,
             row.seconds
         );
-        rows.push(row);
+            rows.push(row);
+        }
     }
     let mut csv = String::from(
         "integrator,level,vertices,mean_edge_a,dt_max,dt_unstable,dt_max_over_h3,steps_per_trial,trials,seconds\n",
     );
     for r in &rows {
         csv += &format!(
-            "explicit_euler,{},{},{:.6},{:.6e},{:.6e},{:.6e},{steps},{},{:.1}\n",
+            "{},{},{},{:.6},{:.6e},{:.6e},{:.6e},{steps},{},{:.1}\n",
+            r.integrator,
             r.level,
             r.vertices,
             r.mean_edge,
@@ -156,13 +174,14 @@ fn main() -> Result<()> {
         );
     }
     std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
+    // the h³ line through the finest level of the first integrator
     let finest = rows
         .iter()
+        .filter(|r| r.integrator == rows[0].integrator)
         .min_by(|a, b| a.mean_edge.total_cmp(&b.mean_edge))
         .context("no levels")?;
     let c = finest.dt_max / finest.mean_edge.powi(3);
     let lx: Vec<f64> = rows.iter().map(|r| r.mean_edge.log10()).collect();
-    let ly: Vec<f64> = rows.iter().map(|r| r.dt_max.log10()).collect();
     let (xmin, xmax) = (
         lx.iter().copied().fold(f64::INFINITY, f64::min) - 0.1,
         lx.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 0.1,
@@ -171,32 +190,43 @@ fn main() -> Result<()> {
         .iter()
         .map(|&x| (x, (c * 10f64.powf(3.0 * x)).log10()))
         .collect();
-    let ys = ly.iter().chain(law.iter().map(|p| &p.1));
-    let (ymin, ymax) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| {
+    let ys = rows
+        .iter()
+        .map(|r| r.dt_max.log10())
+        .chain(law.iter().map(|p| p.1));
+    let (ymin, ymax) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
         (a.min(y), b.max(y))
     });
+    let colors = ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
+    let mut series: Vec<Series> = integrators
+        .iter()
+        .enumerate()
+        .map(|(k, name)| Series {
+            label: format!("{name}: bisection with the guard"),
+            points: rows
+                .iter()
+                .filter(|r| &r.integrator == name)
+                .map(|r| (r.mean_edge.log10(), r.dt_max.log10()))
+                .collect(),
+            color: colors[k % colors.len()].into(),
+            markers: true,
+            dashed: false,
+        })
+        .collect();
+    series.push(Series {
+        label: format!("C h³, C = {c:.3e} ({}, finest level)", rows[0].integrator),
+        points: law,
+        color: "#d62728".into(),
+        markers: false,
+        dashed: true,
+    });
     let chart = Chart {
-        title: "Largest stable dt, explicit Euler, one vesicle (ν = 0.95, Ca = 50)".into(),
+        title: "Largest stable dt, one vesicle (ν = 0.95, Ca = 50)".into(),
         x_label: "log10 mean edge h (a)".into(),
         y_label: "log10 dt_max (η a³/κ)".into(),
         x_range: (xmin, xmax),
         y_range: (ymin - 0.2, ymax + 0.2),
-        series: vec![
-            Series {
-                label: "bisection with the guard".into(),
-                points: lx.iter().copied().zip(ly.iter().copied()).collect(),
-                color: "#1f77b4".into(),
-                markers: true,
-                dashed: false,
-            },
-            Series {
-                label: format!("C h³, C = {c:.3e} (finest level)"),
-                points: law,
-                color: "#d62728".into(),
-                markers: false,
-                dashed: true,
-            },
-        ],
+        series,
         notes: vec![format!("{steps} steps per trial; bracket bisected to 1 %")],
     };
     std::fs::write(format!("{out}.svg"), chart.to_svg())

@@ -345,6 +345,10 @@ fn execute(
     match result {
         Ok(summary) => {
             print_summary(&summary);
+            if let Some(w) = summary.contact_warning() {
+                eprintln!("warning: {w}");
+                recorder.log(LogLevel::Warning, summary.steps, summary.sim_time, &w);
+            }
             if let Some(path) = summary_path {
                 std::fs::write(path, serde_json::to_string_pretty(&summary)? + "\n")
                     .with_context(|| format!("cannot write the summary {}", path.display()))?;
@@ -371,7 +375,9 @@ fn execute(
         Err(e) => {
             let (status, step) = match &e {
                 RunError::Interrupted { step } => ("interrupted", *step),
-                RunError::Observer { step, .. } => ("failed", *step),
+                RunError::Observer { step, .. } | RunError::UnresolvedContact { step, .. } => {
+                    ("failed", *step)
+                }
                 RunError::Sim(
                     vesipair::sim::SimError::BlowUp { step, .. }
                     | vesipair::sim::SimError::Tension { step, .. },

@@ -4,7 +4,7 @@
 use crate::bending::BendingScheme;
 use crate::geometry::cross_section;
 use crate::mesh::{prolate_vesicle, MeshError, Vec3};
-use crate::scene::{BendingSchemeName, IntegratorName, KernelPrecisionName, Scene};
+use crate::scene::{BendingSchemeName, ContactPolicy, IntegratorName, KernelPrecisionName, Scene};
 use crate::sim::relax::RelaxSettings;
 use crate::sim::{
     overlapping, Guard, Integrator, Observer, ObserverError, SimError, Simulation, State,
@@ -157,6 +157,36 @@ pub struct PairSummary {
     pub dt: f64,
     pub mesh_levels: [u32; 2],
     pub reduced_volumes: [f64; 2],
+    /// Largest mean edge length of the two meshes at the start of the pair stage (a).
+    #[serde(default)]
+    pub mean_edge: f64,
+    /// Whether the close passage was resolved by the meshes: the gap never fell below one
+    /// mean edge length and the contact repulsion never acted. When false, Δy depends on
+    /// the contact regularisation (`solver.contact_range`), by several per cent at
+    /// y0 = 0.5 a (docs/near-contact.md): refine the mesh to resolve it.
+    #[serde(default = "resolved_by_default")]
+    pub contact_resolved: bool,
+}
+
+fn resolved_by_default() -> bool {
+    true
+}
+
+impl PairSummary {
+    /// The warning for an unresolved close passage, if there was one.
+    pub fn contact_warning(&self) -> Option<String> {
+        if self.contact_resolved {
+            return None;
+        }
+        Some(format!(
+            "the close passage was not resolved by the meshes: the gap fell to {:.3e} a = {:.2} mean edge lengths (h = {:.4} a) at x = {:.3} a and the contact repulsion acted in {} steps, so Δy depends on solver.contact_range (several per cent at y0 = 0.5 a; docs/near-contact.md). Refine the meshes (vesicle.mesh_level) until the gap exceeds an edge, or set guard.unresolved_contact = \"error\" to stop such runs",
+            self.min_gap,
+            self.min_gap / self.mean_edge.max(f64::MIN_POSITIVE),
+            self.mean_edge,
+            self.min_gap_x,
+            self.contact_steps
+        ))
+    }
 }
 
 /// Running statistics of a pair run; an [`Observer`].
@@ -256,6 +286,14 @@ pub enum RunError {
     Interrupted { step: u64 },
     #[error("stopped at step {step}: {source}")]
     Observer { step: u64, source: ObserverError },
+    #[error("unresolved close passage at step {step} (R12.x = {x:.3} a): the meshes no longer resolve the gap (vertex–vertex gap {gap:.3e} a, mean edge length h = {edge:.4} a{contact}), so Δy would depend on the contact regularisation (guard.unresolved_contact = \"error\"); refine the meshes (vesicle.mesh_level), start further apart in y0, or set guard.unresolved_contact = \"warn\"")]
+    UnresolvedContact {
+        step: u64,
+        x: f64,
+        gap: f64,
+        edge: f64,
+        contact: String,
+    },
 }
 
 /// Integrates a placed pair until `R12.x ≥ x_end`, calling `observer` every step and
@@ -283,6 +321,12 @@ pub fn run_pair(
     ];
     let checkpoint_every = scene.record.checkpoint_every.max(1);
     let mut sim = Simulation::new(state, step_params(scene));
+    let mean_edge = sim
+        .state
+        .vesicles
+        .iter()
+        .map(|v| v.geometry().mean_edge)
+        .fold(0.0, f64::max);
     let mut r12 = sim.state.r12();
     loop {
         if r12.x >= scene.pair.x_end {
@@ -312,6 +356,23 @@ pub fn run_pair(
                 step: report.step,
                 source,
             })?;
+        let unresolved = report.min_gap < mean_edge || report.contact_pairs > 0;
+        if unresolved && scene.guard.unresolved_contact == ContactPolicy::Error {
+            return Err(RunError::UnresolvedContact {
+                step: report.step,
+                x: r12.x,
+                gap: report.min_gap,
+                edge: mean_edge,
+                contact: if report.contact_pairs > 0 {
+                    format!(
+                        " and the contact repulsion acts on {} vertices",
+                        report.contact_pairs
+                    )
+                } else {
+                    String::new()
+                },
+            });
+        }
     }
     let wall = prior_wall + clock.elapsed().as_secs_f64();
     Ok(PairSummary {
@@ -338,5 +399,9 @@ pub fn run_pair(
         dt: scene.time.dt,
         mesh_levels: levels,
         reduced_volumes: nus,
+        mean_edge,
+        contact_resolved: stats.min_gap >= mean_edge
+            && stats.contact_steps == 0
+            && stats.separations == 0,
     })
 }

@@ -180,9 +180,9 @@ pub struct Time {
 #[serde(rename_all = "snake_case")]
 pub enum IntegratorName {
     /// Forward Euler.
-    #[default]
     Euler,
-    /// Second-order Adams–Bashforth.
+    /// Second-order Adams–Bashforth (the default).
+    #[default]
     Ab2,
 }
 
@@ -199,9 +199,9 @@ impl IntegratorName {
 impl Default for Time {
     fn default() -> Self {
         Time {
-            dt: 1e-4,
+            dt: 4e-4,
             max_steps: 2_000_000,
-            integrator: IntegratorName::Euler,
+            integrator: IntegratorName::Ab2,
         }
     }
 }
@@ -341,6 +341,21 @@ pub struct Guard {
     /// The run fails when the vertex velocities reverse direction and grow in this many
     /// consecutive steps (an explicit integrator past its stability limit); 0 disables.
     pub oscillation_steps: u32,
+    /// What a pair run does when the gap between the membranes falls below one mean edge
+    /// length (the meshes no longer resolve it; Δy then depends on the contact
+    /// regularisation): `warn` (finish, flag the summary, warn) or `error` (stop).
+    pub unresolved_contact: ContactPolicy,
+}
+
+/// See [`Guard::unresolved_contact`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactPolicy {
+    /// Finish the run; the summary's `contact_resolved` is false and a warning is printed.
+    #[default]
+    Warn,
+    /// Stop the run with an error (the log stays readable).
+    Error,
 }
 
 impl Guard {}
@@ -352,6 +367,7 @@ impl Default for Guard {
             min_angle_degrees: 5.0,
             min_gap: 0.0,
             oscillation_steps: 8,
+            unresolved_contact: ContactPolicy::Warn,
         }
     }
 }
@@ -692,7 +708,8 @@ impl Scene {
         let _ = writeln!(out, "vesicle.mesh_level={}", v.mesh_level);
         let _ = writeln!(out, "solver.bending_scheme={}", s.bending_scheme.as_str());
         if self.time.integrator != IntegratorName::Euler {
-            // only written when not the default, so that existing cache keys stay valid
+            // only written when not Euler (the default before AB2), so that existing cache
+            // keys of Euler relaxations stay valid
             let _ = writeln!(out, "time.integrator={}", self.time.integrator.as_str());
         }
         if s.kernel_precision != KernelPrecisionName::F64 {
@@ -1244,7 +1261,7 @@ mod tests {
         assert_ne!(with(&["flow.capillary=10"]).relax_key(0), key);
         assert_ne!(with(&["solver.bending_scheme=cotangent"]).relax_key(0), key);
         assert_ne!(with(&["solver.kernel_precision=mixed"]).relax_key(0), key);
-        assert_ne!(with(&["time.integrator=ab2"]).relax_key(0), key);
+        assert_ne!(with(&["time.integrator=euler"]).relax_key(0), key);
         assert_ne!(with(&["relax.window_strain=3"]).relax_key(0), key);
         assert_eq!(with(&["pair.y0=1.5"]).relax_key(0), key);
         assert_eq!(with(&["solver.threads=4"]).relax_key(0), key);

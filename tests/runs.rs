@@ -2,7 +2,9 @@
 //! the command line's handling of bad input.
 use std::process::Command;
 use vesipair::mesh::Vec3;
-use vesipair::run::{initial_vesicle, place_pair, relax_settings, step_params};
+use vesipair::run::{
+    initial_vesicle, place_pair, relax_settings, run_pair, step_params, PairStart, RunError,
+};
 use vesipair::scene::Scene;
 use vesipair::sim::relax::relax;
 use vesipair::sim::{Silent, SimError, Simulation};
@@ -137,4 +139,51 @@ fn bad_input_is_rejected_naming_field_value_and_range() {
     assert!(!ok && err.contains("shear"), "{err}");
     let (ok, err) = vesipair(&["run", "/nonexistent/scene.toml"]);
     assert!(!ok && err.contains("/nonexistent/scene.toml"), "{err}");
+}
+
+/// A close passage the level-2 meshes cannot resolve (y0 = 0.3 a: the gap falls below
+/// one mean edge length, 0.31 a) is flagged in the summary with a warning naming
+/// `solver.contact_range` and the remedy, or, with `guard.unresolved_contact = "error"`,
+/// stops the run with an error naming the step; a far passage (y0 = 2.5 a) is resolved.
+#[test]
+fn an_unresolved_close_passage_is_flagged_or_stops_the_run() {
+    let run = |extra: &[&str]| {
+        let scene = coarse_scene(extra);
+        let v = initial_vesicle(&scene, 0).expect("mesh");
+        let state = place_pair(
+            &v,
+            &v,
+            Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
+        );
+        run_pair(&scene, PairStart::fresh(state), &mut Silent, &|| true)
+    };
+    let close = run(&["pair.y0=0.3", "pair.x_end=3"]).expect("a warned run finishes");
+    println!(
+        "y0 = 0.3: min gap {:.3e} a, edge {:.3e} a, contact steps {}",
+        close.min_gap, close.mean_edge, close.contact_steps
+    );
+    assert!(!close.contact_resolved);
+    let w = close.contact_warning().expect("a warning");
+    assert!(
+        w.contains("solver.contact_range") && w.contains("vesicle.mesh_level"),
+        "{w}"
+    );
+
+    let err = run(&[
+        "pair.y0=0.3",
+        "pair.x_end=3",
+        "guard.unresolved_contact=error",
+    ])
+    .expect_err("the error policy stops the run");
+    let text = err.to_string();
+    println!("error policy: {text}");
+    assert!(matches!(err, RunError::UnresolvedContact { step, .. } if step > 0));
+    assert!(
+        text.contains("guard.unresolved_contact") && text.contains("step"),
+        "{text}"
+    );
+
+    let far = run(&["pair.y0=2.5", "pair.x_end=3"]).expect("far passage");
+    println!("y0 = 2.5: min gap {:.3e} a", far.min_gap);
+    assert!(far.contact_resolved && far.contact_warning().is_none());
 }

@@ -1,0 +1,146 @@
+//! Near-contact study: where Δy stops converging because the meshes no longer resolve
+//! the gap between the membranes.
+//!
+//! ```text
+//! cargo run --release --example near_contact -- [--out docs/near_contact] [--levels 2,3] [--y0 0.1,0.25,0.5,1,1.5]
+//! ```
+//!
+//! For each mesh level and initial offset y0 (z0 = 0, x from −5 a to +5 a, the default
+//! scene otherwise), the pair is run with the contact regularisation at 0.5, 1 and 2
+//! mean edge lengths (`solver.contact_range`). Where the meshes resolve the passage, Δy
+//! does not depend on that purely numerical parameter; where they do not, its spread
+//! over the three ranges is the size of the error a user would not otherwise see. The
+//! smallest gap (in a and in mean edge lengths h) and the summary's `contact_resolved`
+//! flag (the solver's own warning, `guard.unresolved_contact`) are listed beside it.
+//! Writes `OUT.csv` and `OUT.svg` (spread of Δy against y0 per level).
+use anyhow::{bail, Context, Result};
+use vesipair::cache;
+use vesipair::mesh::Vec3;
+use vesipair::plot::{Chart, Series};
+use vesipair::run::{place_pair, run_pair, PairStart, PairSummary};
+use vesipair::scene::Scene;
+use vesipair::sim::Silent;
+
+const RANGES: [f64; 3] = [0.5, 1.0, 2.0];
+
+fn run(level: u32, y0: f64, range: f64) -> Result<PairSummary> {
+    let sets = vec![
+        format!("vesicle.mesh_level={level}"),
+        format!("pair.y0={y0}"),
+        "pair.x0=-5".to_string(),
+        "pair.x_end=5".to_string(),
+        format!("solver.contact_range={range}"),
+    ];
+    let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
+    let (relaxed, _) = cache::load_or_relax(&cache::default_dir(), &scene, 0, false, &mut Silent)?;
+    let state = place_pair(
+        &relaxed.vesicle,
+        &relaxed.vesicle,
+        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
+    );
+    Ok(run_pair(
+        &scene,
+        PairStart::fresh(state),
+        &mut Silent,
+        &|| true,
+    )?)
+}
+
+fn list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>> {
+    s.split(',')
+        .map(|v| v.trim().parse::<T>().ok())
+        .collect::<Option<Vec<T>>>()
+        .with_context(|| format!("{what}: a comma-separated list of numbers"))
+}
+
+fn main() -> Result<()> {
+    let mut out = String::from("docs/near_contact");
+    let mut levels: Vec<u32> = vec![2, 3];
+    let mut offsets: Vec<f64> = vec![0.1, 0.25, 0.5, 1.0, 1.5];
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--out" => out = args.next().context("--out PATH (without extension)")?,
+            "--levels" => levels = list(&args.next().context("--levels 2,3")?, "--levels")?,
+            "--y0" => offsets = list(&args.next().context("--y0 0.25,0.5")?, "--y0")?,
+            other => bail!("unknown argument {other}; expected --out, --levels or --y0"),
+        }
+    }
+    let mut csv = String::from(
+        "level,y0,contact_range_edges,delta_y,min_gap,mean_edge,min_gap_over_edge,contact_steps,contact_resolved,steps,seconds\n",
+    );
+    let mut spread_series = Vec::new();
+    let colors = ["#1f77b4", "#2ca02c", "#9467bd"];
+    for (k, &level) in levels.iter().enumerate() {
+        let mut spreads = Vec::new();
+        for &y0 in &offsets {
+            let mut dys = Vec::new();
+            for range in RANGES {
+                let s = run(level, y0, range)
+                    .with_context(|| format!("level {level}, y0 = {y0}, contact range {range}"))?;
+                println!(
+                    "level {level} y0 {y0:<5} range {range:<4} Δy {:.6} a  gap {:.4} a = {:.2} h  contact steps {:>5}  resolved {}  {} steps {:.1} s",
+                    s.delta_y,
+                    s.min_gap,
+                    s.min_gap / s.mean_edge,
+                    s.contact_steps,
+                    s.contact_resolved,
+                    s.steps,
+                    s.wall_seconds
+                );
+                csv += &format!(
+                    "{level},{y0},{range},{:.6},{:.5},{:.5},{:.4},{},{},{},{:.1}\n",
+                    s.delta_y,
+                    s.min_gap,
+                    s.mean_edge,
+                    s.min_gap / s.mean_edge,
+                    s.contact_steps,
+                    s.contact_resolved,
+                    s.steps,
+                    s.wall_seconds
+                );
+                dys.push(s.delta_y);
+            }
+            let (lo, hi) = dys
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                });
+            let mid = dys[1];
+            let spread = (hi - lo) / mid.abs();
+            println!(
+                "level {level} y0 {y0}: Δy spread over contact ranges {:.3} %",
+                100.0 * spread
+            );
+            spreads.push((y0, 100.0 * spread));
+        }
+        spread_series.push(Series {
+            label: format!("level {level}"),
+            points: spreads,
+            color: colors[k % colors.len()].into(),
+            markers: true,
+            dashed: false,
+        });
+    }
+    std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
+    let ymax = spread_series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .fold(0.0, f64::max);
+    let xmax = offsets.iter().copied().fold(0.0, f64::max);
+    let chart = Chart {
+        title: "Δy sensitivity to the contact regularisation (Ca = 50, z0 = 0, x: −5a → 5a)".into(),
+        x_label: "y0 (a)".into(),
+        y_label: "spread of Δy over contact range 0.5–2 h (%)".into(),
+        x_range: (0.0, xmax * 1.05),
+        y_range: (0.0, (ymax * 1.1).max(0.1)),
+        series: spread_series,
+        notes: vec![
+            "zero spread: the gap is resolved; Δy does not depend on the regularisation".into(),
+        ],
+    };
+    std::fs::write(format!("{out}.svg"), chart.to_svg())
+        .with_context(|| format!("writing {out}.svg"))?;
+    println!("wrote {out}.csv and {out}.svg");
+    Ok(())
+}

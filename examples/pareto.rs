@@ -1,0 +1,283 @@
+//! Accuracy against cost: the error in Δy on the reference case against the pair stage's
+//! wall time, for a set of method choices (integrator, dt, mesh level, point-sum
+//! precision, bending scheme).
+//!
+//! ```text
+//! cargo run --release --example pareto -- [--out docs/pareto] [--only LABEL,LABEL...]
+//! ```
+//!
+//! The reference case is the default scene (ν = 0.95, Ca = 50, R12 from (−10, 0.5, 0) a
+//! to x = 10 a). Each configuration is relaxed (through the cache, not timed) and its pair
+//! stage run without recording; the wall time is that stage's. The reference Δy is the
+//! configuration labelled `reference` (level 3, AB2, dt = 5e-5): the most accurate
+//! level-3 run affordable here. Its distance
+//! from the Richardson extrapolation of Euler at dt = 1e-4 and 5e-5 is printed as a
+//! check. Level-3 errors are time-discretisation and precision errors only: the level-3
+//! to level-4 difference (about 2 % at this close passage, docs/solver-core.md) is not in
+//! them. Writes `OUT.csv` and `OUT.svg` (log10 |error| against log10 seconds, the default
+//! choice marked).
+use anyhow::{bail, Context, Result};
+use vesipair::cache;
+use vesipair::mesh::Vec3;
+use vesipair::plot::{Chart, Series};
+use vesipair::run::{place_pair, run_pair, PairStart};
+use vesipair::scene::Scene;
+use vesipair::sim::Silent;
+
+struct Config {
+    label: &'static str,
+    group: &'static str,
+    sets: &'static [&'static str],
+}
+
+const CONFIGS: &[Config] = &[
+    Config {
+        label: "reference",
+        group: "reference",
+        sets: &["time.integrator=ab2", "time.dt=5e-5"],
+    },
+    Config {
+        label: "euler_dt5e-5",
+        group: "euler",
+        sets: &["time.integrator=euler", "time.dt=5e-5"],
+    },
+    Config {
+        label: "euler_dt1e-4",
+        group: "euler",
+        sets: &["time.integrator=euler", "time.dt=1e-4"],
+    },
+    Config {
+        label: "euler_dt2e-4",
+        group: "euler",
+        sets: &["time.integrator=euler", "time.dt=2e-4"],
+    },
+    Config {
+        label: "ab2_dt1e-4",
+        group: "ab2",
+        sets: &["time.integrator=ab2", "time.dt=1e-4"],
+    },
+    Config {
+        label: "ab2_dt2e-4",
+        group: "ab2",
+        sets: &["time.integrator=ab2", "time.dt=2e-4"],
+    },
+    Config {
+        label: "ab2_dt4e-4",
+        group: "ab2",
+        sets: &["time.integrator=ab2", "time.dt=4e-4"],
+    },
+    Config {
+        label: "ab2_dt4e-4_mixed",
+        group: "ab2 + mixed precision",
+        sets: &[
+            "time.integrator=ab2",
+            "time.dt=4e-4",
+            "solver.kernel_precision=mixed",
+        ],
+    },
+    Config {
+        label: "ab2_dt2e-4_mixed",
+        group: "ab2 + mixed precision",
+        sets: &[
+            "time.integrator=ab2",
+            "time.dt=2e-4",
+            "solver.kernel_precision=mixed",
+        ],
+    },
+    Config {
+        label: "ab2_dt4e-4_cotangent",
+        group: "ab2 + cotangent bending",
+        sets: &[
+            "time.integrator=ab2",
+            "time.dt=4e-4",
+            "solver.bending_scheme=cotangent",
+        ],
+    },
+    Config {
+        label: "L2_ab2_dt4e-4",
+        group: "level 2",
+        sets: &[
+            "vesicle.mesh_level=2",
+            "time.integrator=ab2",
+            "time.dt=4e-4",
+        ],
+    },
+    Config {
+        label: "L2_euler_dt1e-4",
+        group: "level 2",
+        sets: &[
+            "vesicle.mesh_level=2",
+            "time.integrator=euler",
+            "time.dt=1e-4",
+        ],
+    },
+];
+
+struct Outcome {
+    label: &'static str,
+    group: &'static str,
+    sets: String,
+    steps: u64,
+    seconds: f64,
+    delta_y: f64,
+    iterations: f64,
+}
+
+fn run(c: &Config) -> Result<Outcome> {
+    let sets: Vec<String> = c.sets.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
+    let (relaxed, _) = cache::load_or_relax(&cache::default_dir(), &scene, 0, false, &mut Silent)
+        .with_context(|| format!("relaxing for {}", c.label))?;
+    let state = place_pair(
+        &relaxed.vesicle,
+        &relaxed.vesicle,
+        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
+    );
+    let s = run_pair(&scene, PairStart::fresh(state), &mut Silent, &|| true)
+        .with_context(|| format!("pair stage of {}", c.label))?;
+    Ok(Outcome {
+        label: c.label,
+        group: c.group,
+        sets: c.sets.join(" "),
+        steps: s.steps,
+        seconds: s.wall_seconds,
+        delta_y: s.delta_y,
+        iterations: s.tension_iterations_mean,
+    })
+}
+
+fn main() -> Result<()> {
+    let mut out = String::from("docs/pareto");
+    let mut only: Option<Vec<String>> = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--out" => out = args.next().context("--out PATH (without extension)")?,
+            "--only" => {
+                only = Some(
+                    args.next()
+                        .context("--only LABEL,LABEL")?
+                        .split(',')
+                        .map(str::to_string)
+                        .collect(),
+                )
+            }
+            other => bail!("unknown argument {other}; expected --out or --only"),
+        }
+    }
+    let default_scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &[])?;
+    let default_label = format!(
+        "{}_dt{:e}",
+        default_scene.time.integrator.as_str(),
+        default_scene.time.dt
+    );
+    let mut results = Vec::new();
+    for c in CONFIGS {
+        if let Some(o) = &only {
+            if c.label != "reference" && !o.iter().any(|l| l == c.label) {
+                continue;
+            }
+        }
+        let r = run(c)?;
+        println!(
+            "{:<24} {:>6} steps {:>8.1} s  Δy = {:.6} a  ({:.2} GMRES its/step)",
+            r.label, r.steps, r.seconds, r.delta_y, r.iterations
+        );
+        results.push(r);
+    }
+    let reference = results
+        .iter()
+        .find(|r| r.label == "reference")
+        .context("no reference result")?
+        .delta_y;
+    let dy = |label: &str| results.iter().find(|r| r.label == label).map(|r| r.delta_y);
+    if let (Some(a), Some(b)) = (dy("euler_dt1e-4"), dy("euler_dt5e-5")) {
+        let richardson = 2.0 * b - a;
+        println!(
+            "reference Δy = {reference:.6} a; Richardson extrapolation of Euler (1e-4, 5e-5): {richardson:.6} a ({:+.3} %)",
+            100.0 * (richardson / reference - 1.0)
+        );
+    }
+    let mut csv = String::from("label,group,settings,steps,pair_seconds,ms_per_step,delta_y,rel_error,gmres_per_step,default\n");
+    for r in &results {
+        let is_default = r.label == default_label;
+        csv += &format!(
+            "{},{},{},{},{:.2},{:.3},{:.6},{:.4e},{:.3},{}\n",
+            r.label,
+            r.group,
+            r.sets,
+            r.steps,
+            r.seconds,
+            1e3 * r.seconds / r.steps.max(1) as f64,
+            r.delta_y,
+            (r.delta_y - reference).abs() / reference,
+            r.iterations,
+            is_default
+        );
+    }
+    std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
+    let point = |r: &Outcome| {
+        let e = ((r.delta_y - reference).abs() / reference).max(1e-6);
+        (r.seconds.log10(), e.log10())
+    };
+    let colors = [
+        "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf",
+    ];
+    let mut groups: Vec<&str> = Vec::new();
+    for r in results.iter().filter(|r| r.label != "reference") {
+        if !groups.contains(&r.group) {
+            groups.push(r.group);
+        }
+    }
+    let mut series: Vec<Series> = groups
+        .iter()
+        .enumerate()
+        .map(|(k, g)| Series {
+            label: g.to_string(),
+            points: results
+                .iter()
+                .filter(|r| r.group == *g)
+                .map(point)
+                .collect(),
+            color: colors[k % colors.len()].into(),
+            markers: true,
+            dashed: true,
+        })
+        .collect();
+    if let Some(d) = results.iter().find(|r| r.label == default_label) {
+        series.push(Series {
+            label: format!("default ({default_label})"),
+            points: vec![point(d)],
+            color: "#d62728".into(),
+            markers: true,
+            dashed: false,
+        });
+    }
+    let pts: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.clone()).collect();
+    let (x0, x1) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+    let (y0, y1) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+    let chart = Chart {
+        title: "Error in Δy against pair-stage wall time (reference case, 2 cores)".into(),
+        x_label: "log10 pair-stage wall time (s)".into(),
+        y_label: "log10 |Δy/Δy_ref − 1|".into(),
+        x_range: (x0 - 0.1, x1 + 0.1),
+        y_range: (y0 - 0.3, y1 + 0.3),
+        series,
+        notes: vec![
+            format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
+            "errors below 1e-6 drawn at 1e-6".into(),
+        ],
+    };
+    std::fs::write(format!("{out}.svg"), chart.to_svg())
+        .with_context(|| format!("writing {out}.svg"))?;
+    println!("wrote {out}.csv and {out}.svg");
+    Ok(())
+}
