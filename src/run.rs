@@ -365,7 +365,7 @@ pub fn run_pair(
                 edge: mean_edge,
                 contact: if report.contact_pairs > 0 {
                     format!(
-                        " and the contact repulsion acts on {} vertices",
+                        "; the contact repulsion acts on {} vertices",
                         report.contact_pairs
                     )
                 } else {
