@@ -11,8 +11,10 @@
 //! does not depend on that purely numerical parameter; where they do not, its spread
 //! over the three ranges is the size of the error a user would not otherwise see. The
 //! smallest gap (in a and in mean edge lengths h) and the summary's `contact_resolved`
-//! flag (the solver's own warning, `guard.unresolved_contact`) are listed beside it.
-//! Writes `OUT.csv` and `OUT.svg` (spread of Δy against y0 per level).
+//! flag (the solver's own warning, `guard.unresolved_contact`) are listed beside it. A
+//! run the guard stops (for example membranes that cross when the repulsion is too short)
+//! is listed with its error and left out of the spread. Writes `OUT.csv` and `OUT.svg`
+//! (spread of Δy against y0 per level).
 use anyhow::{bail, Context, Result};
 use vesipair::cache;
 use vesipair::mesh::Vec3;
@@ -67,7 +69,7 @@ fn main() -> Result<()> {
         }
     }
     let mut csv = String::from(
-        "level,y0,contact_range_edges,delta_y,min_gap,mean_edge,min_gap_over_edge,contact_steps,contact_resolved,steps,seconds\n",
+        "level,y0,contact_range_edges,status,delta_y,min_gap,mean_edge,min_gap_over_edge,contact_steps,contact_resolved,steps,seconds\n",
     );
     let mut spread_series = Vec::new();
     let colors = ["#1f77b4", "#2ca02c", "#9467bd"];
@@ -76,8 +78,15 @@ fn main() -> Result<()> {
         for &y0 in &offsets {
             let mut dys = Vec::new();
             for range in RANGES {
-                let s = run(level, y0, range)
-                    .with_context(|| format!("level {level}, y0 = {y0}, contact range {range}"))?;
+                let s = match run(level, y0, range) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        let cause = format!("{:#}", e).replace(',', ";");
+                        println!("level {level} y0 {y0:<5} range {range:<4} failed: {cause}");
+                        csv += &format!("{level},{y0},{range},failed: {cause},,,,,,,,\n");
+                        continue;
+                    }
+                };
                 println!(
                     "level {level} y0 {y0:<5} range {range:<4} Δy {:.6} a  gap {:.4} a = {:.2} h  contact steps {:>5}  resolved {}  {} steps {:.1} s",
                     s.delta_y,
@@ -89,7 +98,7 @@ fn main() -> Result<()> {
                     s.wall_seconds
                 );
                 csv += &format!(
-                    "{level},{y0},{range},{:.6},{:.5},{:.5},{:.4},{},{},{},{:.1}\n",
+                    "{level},{y0},{range},complete,{:.6},{:.5},{:.5},{:.4},{},{},{},{:.1}\n",
                     s.delta_y,
                     s.min_gap,
                     s.mean_edge,
@@ -101,12 +110,16 @@ fn main() -> Result<()> {
                 );
                 dys.push(s.delta_y);
             }
+            if dys.len() < 2 {
+                println!("level {level} y0 {y0}: fewer than two runs completed, no spread");
+                continue;
+            }
             let (lo, hi) = dys
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                     (a.min(v), b.max(v))
                 });
-            let mid = dys[1];
+            let mid = 0.5 * (lo + hi);
             let spread = (hi - lo) / mid.abs();
             println!(
                 "level {level} y0 {y0}: Δy spread over contact ranges {:.3} %",

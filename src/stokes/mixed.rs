@@ -350,7 +350,8 @@ mod tests {
         let p = Soa::from_vec3(&[Vector3::new(0.3, -0.2, 0.1)]);
         let f = Soa::from_vec3(&[Vector3::new(1.0, 2.0, 3.0)]);
         let mut u = Soa::zeros(1);
-        stokeslet_sum_mixed(&p, &p, &f, &[0..1], &mut u);
+        let one_group = std::slice::from_ref(&(0..1));
+        stokeslet_sum_mixed(&p, &p, &f, one_group, &mut u);
         assert_eq!(u.get(0), Vector3::zeros());
     }
 
