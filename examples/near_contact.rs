@@ -17,9 +17,8 @@
 //! (spread of Δy against y0 per level).
 use anyhow::{bail, Context, Result};
 use vesipair::cache;
-use vesipair::mesh::Vec3;
 use vesipair::plot::{Chart, Series};
-use vesipair::run::{place_pair, run_pair, PairStart, PairSummary};
+use vesipair::run::{run_pair, PairStart, PairSummary};
 use vesipair::scene::Scene;
 use vesipair::sim::Silent;
 
@@ -34,12 +33,7 @@ fn run(level: u32, y0: f64, range: f64) -> Result<PairSummary> {
         format!("solver.contact_range={range}"),
     ];
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let (relaxed, _) = cache::load_or_relax(&cache::default_dir(), &scene, 0, false, &mut Silent)?;
-    let state = place_pair(
-        &relaxed.vesicle,
-        &relaxed.vesicle,
-        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
-    );
+    let state = cache::relaxed_pair(&cache::default_dir(), &scene)?;
     Ok(run_pair(
         &scene,
         PairStart::fresh(state),

@@ -18,9 +18,8 @@
 //! choice marked).
 use anyhow::{bail, Context, Result};
 use vesipair::cache;
-use vesipair::mesh::Vec3;
 use vesipair::plot::{Chart, Series};
-use vesipair::run::{place_pair, run_pair, PairStart};
+use vesipair::run::{run_pair, PairStart};
 use vesipair::scene::Scene;
 use vesipair::sim::Silent;
 
@@ -126,13 +125,8 @@ struct Outcome {
 fn run(c: &Config) -> Result<Outcome> {
     let sets: Vec<String> = c.sets.iter().map(|s| s.to_string()).collect();
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let (relaxed, _) = cache::load_or_relax(&cache::default_dir(), &scene, 0, false, &mut Silent)
+    let state = cache::relaxed_pair(&cache::default_dir(), &scene)
         .with_context(|| format!("relaxing for {}", c.label))?;
-    let state = place_pair(
-        &relaxed.vesicle,
-        &relaxed.vesicle,
-        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
-    );
     let s = run_pair(&scene, PairStart::fresh(state), &mut Silent, &|| true)
         .with_context(|| format!("pair stage of {}", c.label))?;
     Ok(Outcome {

@@ -4,11 +4,10 @@
 //! cargo run --release --example trace -- [--every N] [--set key=value]...
 use anyhow::{Context, Result};
 use vesipair::cache;
-use vesipair::mesh::Vec3;
-use vesipair::run::{place_pair, run_pair, PairStart};
+use vesipair::run::{run_pair, PairStart};
 use vesipair::scene::Scene;
 
-use vesipair::sim::{Observer, ObserverError, Silent, State, StepReport};
+use vesipair::sim::{Observer, ObserverError, State, StepReport};
 
 struct Trace {
     every: u64,
@@ -57,12 +56,7 @@ fn main() -> Result<()> {
         }
     }
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let (relaxed, _) = cache::load_or_relax(&cache::default_dir(), &scene, 0, false, &mut Silent)?;
-    let state = place_pair(
-        &relaxed.vesicle,
-        &relaxed.vesicle,
-        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
-    );
+    let state = cache::relaxed_pair(&cache::default_dir(), &scene)?;
     let s = run_pair(
         &scene,
         PairStart::fresh(state),

@@ -3,10 +3,10 @@
 //! treated as absent and recomputed.
 
 use crate::mesh::{icosphere, MeshError, Vec3};
-use crate::run::{initial_vesicle, relax_settings, step_params};
+use crate::run::{initial_vesicle, place_pair, relax_settings, step_params};
 use crate::scene::Scene;
 use crate::sim::relax::{relax, RelaxError, RelaxOutcome};
-use crate::sim::{Observer, Vesicle};
+use crate::sim::{Observer, Silent, State, Vesicle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -78,6 +78,22 @@ struct Entry {
     cross_section_radius: f64,
     strain: f64,
     steps: u64,
+}
+
+/// The scene's pair at its `[pair]` start with both vesicles relaxed through the cache in
+/// `dir` (one relaxation when the two vesicles share a key), without progress output.
+pub fn relaxed_pair(dir: &Path, scene: &Scene) -> Result<State, CacheError> {
+    let (first, _) = load_or_relax(dir, scene, 0, false, &mut Silent)?;
+    let second = if scene.relax_key(1) == scene.relax_key(0) {
+        first.vesicle.clone()
+    } else {
+        load_or_relax(dir, scene, 1, false, &mut Silent)?.0.vesicle
+    };
+    Ok(place_pair(
+        &first.vesicle,
+        &second,
+        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
+    ))
 }
 
 /// Default cache directory: `$VESIPAIR_CACHE`, else `$XDG_CACHE_HOME/vesipair`, else

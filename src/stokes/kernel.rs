@@ -128,13 +128,15 @@ impl KernelPath {
     }
 }
 
+/// Whether AVX2 and FMA are available at run time (also used by `stokes::mixed`).
 #[cfg(target_arch = "x86_64")]
-fn avx2_detected() -> bool {
+pub(super) fn avx2_detected() -> bool {
     is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
 }
 
+/// Whether AVX2 and FMA are available at run time: never off x86_64.
 #[cfg(not(target_arch = "x86_64"))]
-fn avx2_detected() -> bool {
+pub(super) fn avx2_detected() -> bool {
     false
 }
 
@@ -462,7 +464,7 @@ mod portable {
 // ---------------------------------------------------------------------------------------
 
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
+pub(super) mod avx2 {
     use super::{Sources, Vel};
     use std::arch::x86_64::*;
 
@@ -530,10 +532,13 @@ mod avx2 {
         }
     }
 
-    /// Fixed horizontal reduction `(l0 + l1) + (l2 + l3)`.
+    /// Fixed horizontal reduction `(l0 + l1) + (l2 + l3)` (also used by `stokes::mixed`).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn hsum(v: __m256d) -> f64 {
+    pub(in crate::stokes) unsafe fn hsum(v: __m256d) -> f64 {
         let lo = _mm256_castpd256_pd128(v);
         let hi = _mm256_extractf128_pd::<1>(v);
         let l01 = _mm_add_sd(lo, _mm_unpackhi_pd(lo, lo));
@@ -628,7 +633,7 @@ mod avx2 {
 // ---------------------------------------------------------------------------------------
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// SplitMix64: tiny deterministic generator for test data.
@@ -661,8 +666,8 @@ mod tests {
         }
     }
 
-    /// max_i,c |u − u_ref| / max_i,c |u_ref|.
-    fn rel_err(u: &Soa, r: &Soa) -> f64 {
+    /// max_i,c |u − u_ref| / max_i,c |u_ref| (also used by `stokes::mixed`'s tests).
+    pub(in crate::stokes) fn rel_err(u: &Soa, r: &Soa) -> f64 {
         let comps = |s: &Soa| {
             s.x.iter()
                 .chain(&s.y)

@@ -25,7 +25,7 @@
 //!
 //! Units: positions in `a`, forces in `κ/a`, velocities in `κ/(η a²)` (`η = 1`).
 
-use super::kernel::{Soa, PREFACTOR};
+use super::kernel::{avx2_detected, Soa, PREFACTOR};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -150,16 +150,6 @@ pub fn stokeslet_sum_mixed(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-fn avx2_detected() -> bool {
-    is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-fn avx2_detected() -> bool {
-    false
-}
-
 /// Unscaled sum over one group for one target: plain `f32` lanes (exact `1/√r²`),
 /// flushed to `f64` every [`FLUSH_SOURCES`] sources. The fallback without AVX2.
 fn portable_group_sum(t: [f32; 3], g: &Group) -> [f64; 3] {
@@ -191,6 +181,7 @@ fn portable_group_sum(t: [f32; 3], g: &Group) -> [f64; 3] {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{Group, FLUSH_SOURCES, LANES};
+    use crate::stokes::kernel::avx2::hsum;
     use std::arch::x86_64::*;
 
     /// Adds the 8 `f32` lanes of `v` to the 4 `f64` lanes of `acc` (two halves).
@@ -200,17 +191,6 @@ mod avx2 {
         let lo = _mm256_cvtps_pd(_mm256_castps256_ps128(v));
         let hi = _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(v));
         _mm256_add_pd(acc, _mm256_add_pd(lo, hi))
-    }
-
-    /// Fixed horizontal reduction `(l0 + l1) + (l2 + l3)`.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn hsum(v: __m256d) -> f64 {
-        let lo = _mm256_castpd256_pd128(v);
-        let hi = _mm256_extractf128_pd::<1>(v);
-        let l01 = _mm_add_sd(lo, _mm_unpackhi_pd(lo, lo));
-        let l23 = _mm_add_sd(hi, _mm_unpackhi_pd(hi, hi));
-        _mm_cvtsd_f64(_mm_add_sd(l01, l23))
     }
 
     /// Unscaled sum over one group for one target, 8 sources per step.
@@ -266,6 +246,7 @@ mod avx2 {
 mod tests {
     use super::*;
     use crate::stokes::kernel::stokeslet_sum_reference;
+    use crate::stokes::kernel::tests::rel_err;
     use nalgebra::Vector3;
 
     /// Deterministic pseudo-random points on two unit spheres `separation` apart, and
@@ -287,24 +268,6 @@ mod tests {
             );
         }
         (p, f)
-    }
-
-    fn rel_err(u: &Soa, r: &Soa) -> f64 {
-        let all = |s: &Soa| {
-            s.x.iter()
-                .chain(&s.y)
-                .chain(&s.z)
-                .copied()
-                .collect::<Vec<_>>()
-        };
-        let (a, b) = (all(u), all(r));
-        let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let diff = a
-            .iter()
-            .zip(&b)
-            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-        assert!(a.iter().all(|v| v.is_finite()), "non-finite velocity");
-        diff / scale
     }
 
     /// Against the `f64` reference on two membranes, near (gap 0.1 a) and far (18 a):
