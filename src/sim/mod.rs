@@ -112,8 +112,10 @@ pub enum Integrator {
     #[default]
     Euler,
     /// Second-order Adams–Bashforth, `xⁿ⁺¹ = xⁿ + dt (3/2 vⁿ − 1/2 vⁿ⁻¹)`: one velocity
-    /// evaluation per step like Euler, error O(dt²); its stability interval on the
-    /// negative real axis is half Euler's. The first step, and the first after
+    /// evaluation per step like Euler, formally O(dt²) (measured: about 1.7 on the pair's
+    /// Δy between dt = 2e-4 and 4e-4, about 1 with a 7–10× smaller constant than Euler on
+    /// the single-vesicle shape test; docs/speed-accuracy.md); its stability interval on
+    /// the negative real axis is half Euler's. The first step, and the first after
     /// [`Simulation::reset_caches`], is an Euler step.
     AdamsBashforth2,
 }
