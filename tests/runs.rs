@@ -187,3 +187,29 @@ fn an_unresolved_close_passage_is_flagged_or_stops_the_run() {
     println!("y0 = 2.5: min gap {:.3e} a", far.min_gap);
     assert!(far.contact_resolved && far.contact_warning().is_none());
 }
+
+/// A one-vesicle scene computes no pair terms: no near-singular corrections between
+/// membranes, no contact, no gap (infinite); a close pair does compute them.
+#[test]
+fn a_single_vesicle_computes_no_pair_terms() {
+    let scene = coarse_scene(&[]);
+    let v = initial_vesicle(&scene, 0).expect("mesh");
+    let state = vesipair::sim::State {
+        vesicles: vec![v],
+        time: 0.0,
+        step: 0,
+    };
+    let mut sim = Simulation::new(state, step_params(&scene));
+    for _ in 0..3 {
+        let r = sim.step().expect("stable");
+        assert_eq!((r.near_pairs, r.contact_pairs, r.separations), (0, 0, 0));
+        assert!(r.min_gap.is_infinite());
+    }
+    let mut pair = pair_sim(&coarse_scene(&["pair.x0=-1", "pair.y0=1.8"]));
+    let r = pair.step().expect("stable");
+    println!(
+        "close pair (gap {:.3} a): {} near-singular pairs between the membranes",
+        r.min_gap, r.near_pairs
+    );
+    assert!(r.near_pairs > 0);
+}

@@ -185,6 +185,8 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
             min_gap: p.min_gap,
             max_velocity: s.max_velocity,
             contact_pairs: p.contact_pairs as usize,
+            // not recorded; the run statistics rebuilt here do not use it
+            near_pairs: 0,
             separations: s.separations as usize,
             timings: StepTimings {
                 stokes: s.stokes_seconds,

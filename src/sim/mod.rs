@@ -204,6 +204,10 @@ pub struct StepReport {
     pub max_velocity: f64,
     /// Vertex–triangle pairs that felt the contact repulsion this step.
     pub contact_pairs: usize,
+    /// (target, source triangle) pairs between different membranes given the
+    /// near-singular rule this step: the pair terms beyond the direct sum (0 for one
+    /// membrane).
+    pub near_pairs: usize,
     /// Vertices the last-resort non-penetration step moved (closer than
     /// `0.2 · contact_range` mean edges to the other membrane): see [`separate_membranes`].
     pub separations: usize,
@@ -393,6 +397,7 @@ impl Simulation {
         }
         let own: Vec<&SelfQuadrature> = self.self_quadrature.iter().flatten().collect();
         let op = SingleLayer::with_self_quadrature(&surfaces, &own, &p.quadrature);
+        let near_pairs = op.near_pairs;
         let problem = TensionProblem {
             operator: &op,
             surfaces: &surfaces,
@@ -626,6 +631,7 @@ impl Simulation {
             min_gap,
             max_velocity,
             contact_pairs,
+            near_pairs,
             separations,
             timings,
             fresh_caches: std::mem::replace(&mut self.fresh_caches, false),
