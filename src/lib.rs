@@ -18,6 +18,7 @@ pub mod analysis;
 pub mod bending;
 pub mod cache;
 pub mod geometry;
+pub mod krylov;
 pub mod mesh;
 pub mod plot;
 pub mod proto;

@@ -15,6 +15,7 @@
 //! assembled in O(N²) and reused for many steps while shapes change slowly.
 
 use crate::geometry::Geometry;
+use crate::krylov::{dot, Hessenberg};
 use crate::mesh::{Topology, Vec3};
 use crate::stokes::{SingleLayer, SurfaceRef};
 use faer::linalg::solvers::Solve;
@@ -161,7 +162,8 @@ impl Preconditioner {
         Ok(Self { blocks, ranges })
     }
 
-    fn solve(&self, r: &[f64], out: &mut [f64]) {
+    /// `out ≈ M⁻¹ r`, membrane by membrane.
+    pub fn solve(&self, r: &[f64], out: &mut [f64]) {
         for (lu, range) in self.blocks.iter().zip(&self.ranges) {
             let n = range.len();
             let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[range.start + i]);
@@ -193,10 +195,6 @@ fn self_block_column(op: &SingleLayer, s: usize, surf: &SurfaceRef, k: usize) ->
     let mut col = vec![0.0; u.len()];
     geom.area_rates(topo, &u, &mut col);
     col
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Solves `M δ = D u₀ − target` for the tension increment δ; returns δ, the velocity
@@ -239,10 +237,7 @@ pub fn solve_increment(
         let mut basis: Vec<Vec<f64>> = vec![residual.iter().map(|x| x / beta).collect()];
         let mut zs: Vec<Vec<f64>> = Vec::new();
         let mut vels: Vec<Vec<Vec3>> = Vec::new();
-        let mut h = vec![vec![0.0; m]; m + 1];
-        let (mut cs, mut sn) = (vec![0.0; m], vec![0.0; m]);
-        let mut g = vec![0.0; m + 1];
-        g[0] = beta;
+        let mut cycle = Hessenberg::new(m, beta);
         let mut k_used = 0;
         for k in 0..m {
             if iterations >= options.max_iterations {
@@ -256,40 +251,17 @@ pub fn solve_increment(
             problem.apply(&z, &mut vel, &mut w);
             problem.project(options.pin_mean, &mut w);
             iterations += 1;
-            for (j, v) in basis.iter().enumerate() {
-                let hij = dot(&w, v);
-                h[j][k] = hij;
-                w.iter_mut().zip(v).for_each(|(a, b)| *a -= hij * b);
-            }
-            let wn = dot(&w, &w).sqrt();
-            h[k + 1][k] = wn;
-            for j in 0..k {
-                let t = cs[j] * h[j][k] + sn[j] * h[j + 1][k];
-                h[j + 1][k] = -sn[j] * h[j][k] + cs[j] * h[j + 1][k];
-                h[j][k] = t;
-            }
-            let r = (h[k][k] * h[k][k] + h[k + 1][k] * h[k + 1][k]).sqrt();
-            cs[k] = h[k][k] / r;
-            sn[k] = h[k + 1][k] / r;
-            h[k][k] = r;
-            h[k + 1][k] = 0.0;
-            g[k + 1] = -sn[k] * g[k];
-            g[k] *= cs[k];
+            let (wn, estimate) = cycle.add_column(k, &mut w, &basis);
             zs.push(z);
             vels.push(vel);
             k_used = k + 1;
-            rel = g[k + 1].abs() / b_norm;
+            rel = estimate / b_norm;
             if rel <= options.tolerance || wn < 1e-300 {
                 break;
             }
             basis.push(w.iter().map(|x| x / wn).collect());
         }
-        // back substitution
-        let mut y = vec![0.0; k_used];
-        for i in (0..k_used).rev() {
-            let s: f64 = ((i + 1)..k_used).map(|j| h[i][j] * y[j]).sum();
-            y[i] = (g[i] - s) / h[i][i];
-        }
+        let y = cycle.coefficients(k_used);
         for (j, yj) in y.iter().enumerate() {
             delta.iter_mut().zip(&zs[j]).for_each(|(d, z)| *d += yj * z);
             correction
