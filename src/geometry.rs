@@ -120,6 +120,27 @@ impl Geometry {
     }
 }
 
+/// `∂(Σ_i ζ_i A_i)/∂x_k` straight from the positions: [`Geometry::area_rates_transpose`]
+/// without building the rest of a [`Geometry`] (the same face formula, `∇_a A_f =
+/// ½ n_f × (x_c − x_b)` and cyclic).
+pub fn weighted_area_gradient(
+    topology: &Topology,
+    positions: &[Vec3],
+    zeta: &[f64],
+    out: &mut [Vec3],
+) {
+    out.iter_mut().for_each(|x| *x = Vec3::zeros());
+    for face in &topology.faces {
+        let [a, b, c] = face.map(|i| positions[i]);
+        let cross = (b - a).cross(&(c - a));
+        let n = cross / cross.norm();
+        let mean = (zeta[face[0]] + zeta[face[1]] + zeta[face[2]]) / 3.0;
+        out[face[0]] += 0.5 * n.cross(&(c - b)) * mean;
+        out[face[1]] += 0.5 * n.cross(&(a - c)) * mean;
+        out[face[2]] += 0.5 * n.cross(&(b - a)) * mean;
+    }
+}
+
 /// Signed volume of the tetrahedron `(0, a, b, c)`, `V = a · (b × c) / 6` (a³), and its
 /// first moment `V (a + b + c)/4` (a⁴): summed over the faces they give the enclosed
 /// volume and, divided by it, the volume centroid.

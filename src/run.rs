@@ -7,8 +7,8 @@ use crate::mesh::{prolate_vesicle, MeshError, Vec3};
 use crate::scene::{BendingSchemeName, ContactPolicy, IntegratorName, KernelPrecisionName, Scene};
 use crate::sim::relax::RelaxSettings;
 use crate::sim::{
-    overlapping, Guard, Integrator, Observer, ObserverError, SimError, Simulation, State,
-    StepParams, StepReport, Vesicle,
+    overlapping, Guard, ImplicitOptions, Integrator, Observer, ObserverError, SimError, Simulation,
+    State, StepParams, StepReport, Vesicle,
 };
 use crate::stokes::{QuadratureOptions, SumPrecision};
 use crate::tension::TensionOptions;
@@ -49,6 +49,12 @@ pub fn step_params(scene: &Scene) -> StepParams {
         integrator: match scene.time.integrator {
             IntegratorName::Euler => Integrator::Euler,
             IntegratorName::Ab2 => Integrator::AdamsBashforth2,
+            IntegratorName::Sbdf2 => Integrator::SemiImplicitBdf2,
+        },
+        contact_dt: scene.time.contact_dt,
+        implicit: ImplicitOptions {
+            tolerance: s.implicit_tolerance,
+            max_iterations: s.implicit_max_iterations as usize,
         },
         quadrature_drift: 0.02,
         guard: Guard {

@@ -171,8 +171,15 @@ pub struct Time {
     pub dt: f64,
     /// Hard cap on the number of pair-stage steps, > 0.
     pub max_steps: u64,
-    /// Time integrator: `euler` (first order) or `ab2` (Adams–Bashforth, second order).
+    /// Time integrator: `euler` (first order), `ab2` (Adams–Bashforth, second order) or
+    /// `sbdf2` (semi-implicit BDF2 in the bending force, second order, no bending step
+    /// limit; one linear solve per step).
     pub integrator: IntegratorName,
+    /// Time step while the two membranes are within 3 mean edge lengths of each other
+    /// (η a³/κ), ≥ 0; the step there is `min(dt, contact_dt)`, 0 keeps `dt`. A large-step
+    /// integrator (`sbdf2`) needs it at a close passage, where the membranes slide past
+    /// each other by about `Ca · |y| · dt` per step and that must stay well below an edge.
+    pub contact_dt: f64,
 }
 
 /// Name of the time integrator (the implementation lives in `sim`).
@@ -184,6 +191,8 @@ pub enum IntegratorName {
     /// Second-order Adams–Bashforth (the default).
     #[default]
     Ab2,
+    /// Semi-implicit BDF2, linearised in the bending force.
+    Sbdf2,
 }
 
 impl IntegratorName {
@@ -192,6 +201,7 @@ impl IntegratorName {
         match self {
             IntegratorName::Euler => "euler",
             IntegratorName::Ab2 => "ab2",
+            IntegratorName::Sbdf2 => "sbdf2",
         }
     }
 }
@@ -202,6 +212,7 @@ impl Default for Time {
             dt: 4e-4,
             max_steps: 2_000_000,
             integrator: IntegratorName::Ab2,
+            contact_dt: 0.0,
         }
     }
 }
@@ -288,6 +299,10 @@ pub struct Solver {
     pub tension_tolerance: f64,
     /// Iteration cap of the tension solve, > 0.
     pub tension_max_iterations: u32,
+    /// Relative residual of the linear solve of the `sbdf2` integrator, in (0, 1).
+    pub implicit_tolerance: f64,
+    /// Iteration cap (single-layer applications per step) of that solve, > 0.
+    pub implicit_max_iterations: u32,
     /// Relaxation time τ of the global area-drift correction (η a³/κ), > 0.
     pub area_relaxation_time: f64,
     /// Strength of tangential mesh smoothing relative to the shear rate, ≥ 0.
@@ -315,6 +330,8 @@ impl Default for Solver {
             kernel_precision: KernelPrecisionName::F64,
             tension_tolerance: 1e-8,
             tension_max_iterations: 100,
+            implicit_tolerance: 1e-4,
+            implicit_max_iterations: 60,
             area_relaxation_time: 0.05,
             mesh_regularization: 0.0,
             near_field_edges: 3.0,
@@ -543,6 +560,9 @@ impl Scene {
         )?;
 
         finite("time.dt", self.time.dt, "> 0", |v| v > 0.0)?;
+        finite("time.contact_dt", self.time.contact_dt, ">= 0", |v| {
+            v >= 0.0
+        })?;
         int("time.max_steps", self.time.max_steps, "> 0", |v| v > 0)?;
 
         let r = &self.relax;
@@ -577,6 +597,18 @@ impl Scene {
         int(
             "solver.tension_max_iterations",
             s.tension_max_iterations.into(),
+            "> 0",
+            |v| v > 0,
+        )?;
+        finite(
+            "solver.implicit_tolerance",
+            s.implicit_tolerance,
+            "(0, 1)",
+            |v| v > 0.0 && v < 1.0,
+        )?;
+        int(
+            "solver.implicit_max_iterations",
+            s.implicit_max_iterations.into(),
             "> 0",
             |v| v > 0,
         )?;
@@ -711,6 +743,14 @@ impl Scene {
             // only written when not Euler (the default before AB2), so that existing cache
             // keys of Euler relaxations stay valid
             let _ = writeln!(out, "time.integrator={}", self.time.integrator.as_str());
+        }
+        if self.time.integrator == IntegratorName::Sbdf2 {
+            let _ = writeln!(
+                out,
+                "solver.implicit_tolerance={:016x}\nsolver.implicit_max_iterations={}",
+                s.implicit_tolerance.to_bits(),
+                s.implicit_max_iterations
+            );
         }
         if s.kernel_precision != KernelPrecisionName::F64 {
             // only written when not the default, so that existing cache keys stay valid
@@ -1093,6 +1133,17 @@ mod tests {
         assert_invalid(&["time.dt=0"], "time.dt", "0");
         assert_invalid(&["time.dt=-1e-3"], "time.dt", "-0.001");
         assert_invalid(&["time.dt=nan"], "time.dt", "NaN");
+        assert_invalid(&["time.contact_dt=-1e-4"], "time.contact_dt", "-0.0001");
+        assert_invalid(
+            &["solver.implicit_tolerance=0"],
+            "solver.implicit_tolerance",
+            "0",
+        );
+        assert_invalid(
+            &["solver.implicit_max_iterations=0"],
+            "solver.implicit_max_iterations",
+            "0",
+        );
         assert_invalid(&["time.max_steps=0"], "time.max_steps", "0");
         assert_invalid(&["vesicle.mesh_level=1"], "vesicle.mesh_level", "1");
         assert_invalid(&["vesicle.mesh_level=6"], "vesicle.mesh_level", "6");
@@ -1262,6 +1313,14 @@ mod tests {
         assert_ne!(with(&["solver.bending_scheme=cotangent"]).relax_key(0), key);
         assert_ne!(with(&["solver.kernel_precision=mixed"]).relax_key(0), key);
         assert_ne!(with(&["time.integrator=euler"]).relax_key(0), key);
+        let semi = with(&["time.integrator=sbdf2"]).relax_key(0);
+        assert_ne!(semi, key);
+        assert_ne!(
+            with(&["time.integrator=sbdf2", "solver.implicit_tolerance=1e-6"]).relax_key(0),
+            semi
+        );
+        // the close-passage step does not enter a one-vesicle relaxation
+        assert_eq!(with(&["time.contact_dt=1e-4"]).relax_key(0), key);
         assert_ne!(with(&["relax.window_strain=3"]).relax_key(0), key);
         assert_eq!(with(&["pair.y0=1.5"]).relax_key(0), key);
         assert_eq!(with(&["solver.threads=4"]).relax_key(0), key);

@@ -123,3 +123,51 @@ fn steps_above_the_limit_are_caught_and_steps_below_it_are_accurate() {
         smallest_error[0]
     );
 }
+
+/// The semi-implicit integrator (`sbdf2`, bending and tension linearised) removes the
+/// bending step limit: on the same level-2 vesicle, AB2's largest stable step is found
+/// by bisection (to 5 %, runs to t = 0.2), then `sbdf2` must pass the guard at 5× that
+/// step, where AB2 itself is caught, and end within 5 % of a mean edge of the small-step
+/// reference shape; between a quarter of that step and the step its observed order must
+/// be near 2 (measured: 3.4 % and 0.20 % of an edge, order 2.0).
+#[test]
+fn the_semi_implicit_step_is_stable_at_five_times_the_explicit_limit() {
+    let t_end = 0.2;
+    let (reference, edge) = run(6.25e-5, "ab2", t_end).expect("dt = 6.25e-5 is stable");
+    let (mut stable, mut unstable) = (2.5e-4, 3.2e-2);
+    assert!(run(stable, "ab2", t_end).is_ok() && run(unstable, "ab2", t_end).is_err());
+    while unstable / stable > 1.05 {
+        let mid = (stable * unstable).sqrt();
+        if run(mid, "ab2", t_end).is_ok() {
+            stable = mid;
+        } else {
+            unstable = mid;
+        }
+    }
+    let dt = 5.0 * stable;
+    println!("AB2 stable up to dt = {stable:.3e} (level 2); semi-implicit at {dt:.3e}");
+    let caught = run(dt, "ab2", t_end);
+    assert!(caught.is_err(), "AB2 passed at 5× its own limit");
+    let mut errors = Vec::new();
+    for step in [dt, dt / 4.0] {
+        let (shape, _) = run(step, "sbdf2", t_end)
+            .unwrap_or_else(|e| panic!("sbdf2 at dt = {step:.3e} was stopped: {e}"));
+        let e = max_distance(&shape, &reference);
+        println!(
+            "sbdf2: dt = {step:.3e}: shape error {e:.3e} a = {:.2} % of an edge",
+            100.0 * e / edge
+        );
+        errors.push(e);
+    }
+    assert!(
+        errors[0] <= 0.05 * edge,
+        "sbdf2 at 5× the AB2 limit: shape error {:.3e} a exceeds 5 % of an edge",
+        errors[0]
+    );
+    let observed = (errors[0] / errors[1]).ln() / 4f64.ln();
+    println!("sbdf2: observed order {observed:.2} (dt/4 → dt)");
+    assert!(
+        observed > 1.5,
+        "sbdf2: observed order {observed:.2} between dt/4 and dt, expected ≈ 2"
+    );
+}

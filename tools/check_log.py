@@ -556,7 +556,14 @@ def run(args, summary, rust, rep):
     rep.check(not bad, "summary " + ", ".join(derived) + " == the same figures computed from "
               "/pair and /solver", "; ".join(bad))
     dts = {v[0] for v in solvers.values()}
-    rep.check(dts == {summary.get("dt")}, f"/solver dt == summary dt = {summary.get('dt')}",
+    # the step is time.dt, or time.contact_dt (if set and smaller) at a close passage
+    try:
+        close_dt = float(run_meta.get("time.contact_dt", "0"))
+    except ValueError:
+        close_dt = 0.0
+    allowed = {summary.get("dt")} | ({close_dt} if 0.0 < close_dt < summary.get("dt") else set())
+    rep.check(dts <= allowed and summary.get("dt") in dts | allowed,
+              f"/solver dt in {sorted(allowed)} (time.dt, time.contact_dt)",
               f"/solver has {sorted(dts)[:5]}")
     rep.check(
         (run_info.record_every, run_info.viz_every, run_info.checkpoint_every)

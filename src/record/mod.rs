@@ -178,7 +178,6 @@ pub struct Recorder {
     /// Messages not yet handed to the writer thread (see [`BATCH_MESSAGES`]).
     pending: Vec<Message>,
     writer: Option<JoinHandle<Result<WriteStats, RecordError>>>,
-    dt: f64,
     x_end: f64,
     max_steps: u64,
     topologies: Vec<Option<Arc<Topology>>>,
@@ -369,7 +368,6 @@ impl Recorder {
             sender: Some(sender),
             pending: Vec::new(),
             writer: Some(handle),
-            dt: scene.time.dt,
             x_end: scene.pair.x_end,
             max_steps: scene.time.max_steps,
             topologies: vec![None; n_vesicles],
@@ -636,7 +634,7 @@ impl Recorder {
         let solver = v1::SolverStats {
             step,
             time: report.time,
-            dt: self.dt,
+            dt: report.dt,
             tension_iterations: report.tension_iterations as u32,
             tension_residual: report.tension_residual,
             preconditioner_rebuilt: report.preconditioner_rebuilt,

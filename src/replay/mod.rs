@@ -299,8 +299,9 @@ impl Log {
     }
 
     /// The `log_time` window (ns) holding `selection`. The chunk index holds times only:
-    /// a step range maps to times through the run's constant `time.dt` (metadata record
-    /// `run`), widened by two steps, and the messages are then filtered by step exactly.
+    /// a step range maps to times through the run's `time.dt` (metadata record `run`; the
+    /// lower end through `min(dt, time.contact_dt)`, the step at a close passage), widened
+    /// by two steps, and the messages are then filtered by step exactly.
     fn time_window(&self, selection: Selection) -> (u64, u64) {
         match selection {
             Selection::All => (0, u64::MAX),
@@ -309,17 +310,23 @@ impl Log {
                 crate::record::log_time(b).saturating_add(1),
             ),
             Selection::Steps(a, b) => {
-                let dt = self
-                    .metadata("run")
-                    .and_then(|m| m.get("time.dt"))
-                    .and_then(|v| v.parse::<f64>().ok())
-                    .filter(|dt| *dt > 0.0);
-                match dt {
-                    Some(dt) => (
-                        crate::record::log_time((a as f64 - 2.0) * dt),
+                let key = |k: &str| {
+                    self.metadata("run")
+                        .and_then(|m| m.get(k))
+                        .and_then(|v| v.parse::<f64>().ok())
+                        .filter(|dt| *dt > 0.0)
+                };
+                let dt = key("time.dt");
+                let smallest = match (dt, key("time.contact_dt")) {
+                    (Some(dt), Some(close)) => Some(dt.min(close)),
+                    (dt, _) => dt,
+                };
+                match (dt, smallest) {
+                    (Some(dt), Some(smallest)) => (
+                        crate::record::log_time((a as f64 - 2.0) * smallest),
                         crate::record::log_time((b as f64 + 2.0) * dt),
                     ),
-                    None => (0, u64::MAX),
+                    _ => (0, u64::MAX),
                 }
             }
         }

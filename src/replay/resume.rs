@@ -176,9 +176,12 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
         let report = StepReport {
             step: s.step,
             time: s.time,
+            dt: s.dt,
             velocities: Vec::new(),
             tension_iterations: s.tension_iterations as usize,
             tension_residual: s.tension_residual,
+            // not recorded
+            implicit_iterations: 0,
             preconditioner_rebuilt: s.preconditioner_rebuilt,
             area_drift: s.area_drift.clone(),
             volume_drift: s.volume_drift.clone(),

@@ -10,14 +10,16 @@ pub mod relax;
 
 use crate::bending::{Bending, BendingScheme};
 use crate::geometry::{
-    closest_point_barycentric, min_angle, point_triangle_distance, winding_number, Geometry,
-    Moments,
+    closest_point_barycentric, min_angle, point_triangle_distance, weighted_area_gradient,
+    winding_number, Geometry, Moments,
 };
+use crate::krylov::{gmres, KrylovOptions};
 use crate::mesh::{Mesh, Topology, Vec3};
 use crate::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 use crate::tension::{
     solve_increment, Preconditioner, TensionError, TensionOptions, TensionProblem,
 };
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// One membrane: its mesh, tension field and the reference area and volume it must keep.
@@ -92,11 +94,52 @@ pub struct StepParams {
     /// solve's tolerance).
     pub tension_extrapolation: bool,
     pub integrator: Integrator,
+    pub implicit: ImplicitOptions,
+    /// Time step while the membranes are close (η a³/κ): when the smallest gap at the
+    /// start of a step is below [`CLOSE_GAP_EDGES`] mean edge lengths, the step is
+    /// `min(dt, contact_dt)`; 0 keeps `dt` throughout. The integrators use their
+    /// variable-step forms across the change.
+    pub contact_dt: f64,
     /// A membrane's self quadrature (singular corrections, `S_h[n]`) is reused until a
     /// vertex has moved this many mean edge lengths relative to its centroid.
     pub quadrature_drift: f64,
     pub guard: Guard,
 }
+
+/// `Σ A_i u_i / Σ A_i`: the area-weighted mean of a vertex field.
+fn area_mean(u: &[Vec3], areas: &[f64]) -> Vec3 {
+    let weight: f64 = areas.iter().sum();
+    u.iter().zip(areas).map(|(a, w)| a * *w).sum::<Vec3>() / weight
+}
+
+/// The part of a membrane velocity the vertices follow: per membrane, the area-weighted
+/// mean `ū` plus the normal component of `u − ū` at each vertex.
+fn normal_motion(u: &[Vec3], geoms: &[Geometry], ranges: &[std::ops::Range<usize>]) -> Vec<Vec3> {
+    let mut out = Vec::with_capacity(u.len());
+    for (g, r) in geoms.iter().zip(ranges) {
+        let uk = &u[r.clone()];
+        let mean = area_mean(uk, &g.vertex_areas);
+        out.extend(
+            uk.iter()
+                .zip(&g.vertex_normals)
+                .map(|(x, nrm)| mean + nrm * nrm.dot(&(x - mean))),
+        );
+    }
+    out
+}
+
+fn as_vec3(v: &[f64]) -> Vec<Vec3> {
+    v.chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect()
+}
+
+/// Reach of the short-range single layer in the semi-implicit step's linear operator
+/// (mean edge lengths): see [`crate::stokes::SingleLayer::local_part`].
+pub const IMPLICIT_RADIUS_EDGES: f64 = 3.0;
+
+/// Gap (in mean edge lengths) below which a step uses [`StepParams::contact_dt`].
+pub const CLOSE_GAP_EDGES: f64 = 3.0;
 
 /// Reversals of the velocity change below `OSCILLATION_NOISE · (1 + Ca)` (rms) are noise.
 const OSCILLATION_NOISE: f64 = 1e-4;
@@ -118,6 +161,64 @@ pub enum Integrator {
     /// the negative real axis is half Euler's. The first step, and the first after
     /// [`Simulation::reset_caches`], is an Euler step.
     AdamsBashforth2,
+    /// Semi-implicit BDF2 (SBDF2), linearised in the membrane force: with `Wⁿ` the
+    /// explicit vertex velocity (the same as Euler's) and `L` an approximation of its
+    /// derivative with respect to the positions through the membrane forces,
+    ///
+    /// ```text
+    /// (α − dt L) eⁿ⁺¹ = (1+ω) Wⁿ − ω Wⁿ⁻¹ − wⁿ,   wⁿ⁺¹ = wⁿ + eⁿ⁺¹,   xⁿ⁺¹ = xⁿ + dt wⁿ⁺¹
+    /// ```
+    ///
+    /// (`ω = dtⁿ/dtⁿ⁻¹`, `α = (1+2ω)/(1+ω)`: 3/2 at a constant step), solved by GMRES.
+    /// `L δ = P(S̃[J δ − Dᵀ ζ'])` with `J` the derivative of the bending and tension force
+    /// `F_b − Dᵀζ` at fixed ζ (a forward difference of the force along δ) plus the contact
+    /// repulsion linearised about its current pairs, `ζ'` the tension change that keeps
+    /// the linearised velocity area-preserving (`D S̃[…] = 0`, solved together with δ), `P`
+    /// the normal projection plus the area-weighted mean, and `S̃` the short-range self
+    /// part of the single layer ([`crate::stokes::SingleLayer::local_part`], reach
+    /// [`IMPLICIT_RADIUS_EDGES`]) while apart, the full `S` when close. `L` enters only
+    /// through `dt L (wⁿ⁺¹ − wⁿ)`, which is O(dt²), so its approximation keeps the scheme
+    /// second order; it removes the bending step limit `dt ∝ h³`. Tension, imposed flow
+    /// and mesh smoothing are extrapolated explicitly. The first step, and the first after
+    /// [`Simulation::reset_caches`], is linearly implicit Euler, `(1 − dt L) w = Wⁿ`.
+    /// At a close passage the membranes' sliding past each other, not bending, limits the
+    /// step: set [`StepParams::contact_dt`].
+    SemiImplicitBdf2,
+}
+
+/// What one semi-implicit step solves with (see [`Integrator::SemiImplicitBdf2`]).
+struct ImplicitStep<'a> {
+    geoms: &'a [Geometry],
+    /// ζⁿ⁺¹ of the explicit tension solve (global numbering).
+    tension: &'a [f64],
+    contacts: &'a [ContactPair],
+    /// `Wⁿ`.
+    explicit: &'a [Vec3],
+    /// `(Wⁿ⁻¹, wⁿ)` after the first step.
+    history: Option<(&'a [Vec3], &'a [Vec3])>,
+    dt: f64,
+    /// `ω = dtⁿ/dtⁿ⁻¹`.
+    ratio: f64,
+    /// The membranes are close: the full S in the linear operator.
+    close: bool,
+}
+
+/// Settings of the linear solve of [`Integrator::SemiImplicitBdf2`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImplicitOptions {
+    /// Relative GMRES tolerance on `‖(α − dt L) e − r‖ / ‖r‖`.
+    pub tolerance: f64,
+    /// Single-layer applications allowed per step.
+    pub max_iterations: usize,
+}
+
+impl Default for ImplicitOptions {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-4,
+            max_iterations: 60,
+        }
+    }
 }
 
 /// Limits of the blow-up guard.
@@ -167,7 +268,8 @@ impl State {
 /// Wall-clock split of one step (seconds).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct StepTimings {
-    /// Single-layer set-up and applications outside the tension solve.
+    /// Single-layer set-up and applications outside the tension solve (those of the
+    /// semi-implicit solve included).
     pub stokes: f64,
     /// Tension solve (its single-layer applications included) and preconditioner.
     pub tension: f64,
@@ -189,10 +291,14 @@ pub struct StepReport {
     /// Step number just completed (1-based) and the time reached.
     pub step: u64,
     pub time: f64,
+    /// This step's size (η a³/κ): `dt`, or `contact_dt` at a close passage.
+    pub dt: f64,
     /// Full membrane velocity at each vertex of each vesicle, at the start of the step.
     pub velocities: Vec<Vec<Vec3>>,
     pub tension_iterations: usize,
     pub tension_residual: f64,
+    /// GMRES iterations of the semi-implicit solve (0 for the explicit integrators).
+    pub implicit_iterations: usize,
     pub preconditioner_rebuilt: bool,
     /// Relative drifts `A/A⁰ − 1`, `V/V⁰ − 1` per vesicle that this step made, measured
     /// before the projection back onto `A⁰`, `V⁰` (when that is on; after it both are
@@ -276,6 +382,14 @@ pub struct Simulation {
     /// Vertex velocities applied in the last step (global numbering), for
     /// [`Integrator::AdamsBashforth2`]. A cache: dropped by [`Simulation::reset_caches`].
     last_velocity: Option<Vec<Vec3>>,
+    /// The velocity the vertices actually moved with in the last step, `wⁿ` of
+    /// [`Integrator::SemiImplicitBdf2`]. A cache: dropped by [`Simulation::reset_caches`].
+    last_step_velocity: Option<Vec<Vec3>>,
+    /// The last step's size (for the variable-step integrator formulas) and the gap
+    /// between the membranes it ended with (a). Caches: dropped by
+    /// [`Simulation::reset_caches`] (the gap is then recomputed from the state).
+    last_dt: Option<f64>,
+    last_gap: Option<f64>,
     /// `dⁿ⁻¹ = vⁿ⁻¹ − vⁿ⁻²` and the number of consecutive growing reversals so far, with
     /// `|d|` when the run of reversals began (see [`Guard::oscillation_steps`]).
     last_velocity_change: Option<Vec<Vec3>>,
@@ -306,6 +420,9 @@ impl Simulation {
             fresh_caches: true,
             tension_change: None,
             last_velocity: None,
+            last_step_velocity: None,
+            last_dt: None,
+            last_gap: None,
             last_velocity_change: None,
             reversals: 0,
             reversal_start: 0.0,
@@ -325,6 +442,9 @@ impl Simulation {
         self.fresh_caches = true;
         self.tension_change = None;
         self.last_velocity = None;
+        self.last_step_velocity = None;
+        self.last_dt = None;
+        self.last_gap = None;
         self.last_velocity_change = None;
         self.reversals = 0;
     }
@@ -354,23 +474,30 @@ impl Simulation {
             .map(|v| v.mesh.n_vertices())
             .collect();
         let n: usize = counts.iter().sum();
+        let close = self.membranes_close(&geoms);
+        let dt = if close && p.contact_dt > 0.0 {
+            p.dt.min(p.contact_dt)
+        } else {
+            p.dt
+        };
         let mut forces = Vec::with_capacity(n);
         for (v, b) in self.state.vesicles.iter().zip(&self.bending) {
             let mut f = vec![Vec3::zeros(); v.mesh.n_vertices()];
             b.energy_and_forces(&v.mesh.positions, 1.0, &mut f);
             forces.extend(f);
         }
-        let contact_pairs = if p.contact_range > 0.0 && self.state.vesicles.len() > 1 {
-            contact_forces(
+        let contacts = if p.contact_range > 0.0 && self.state.vesicles.len() > 1 {
+            contact_pairs(
                 &self.state.vesicles,
                 &geoms,
                 p.contact_range,
                 p.contact_strength * p.capillary.max(1.0),
-                &mut forces,
             )
         } else {
-            0
+            Vec::new()
         };
+        add_contact_forces(&contacts, &mut forces);
+        let contact_pairs = contacts.len();
         timings.forces = t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
@@ -403,7 +530,13 @@ impl Simulation {
             surfaces: &surfaces,
         };
         let predicted: Vec<f64> = match &self.tension_change {
-            Some(change) if p.tension_extrapolation && change.len() == n => change.clone(),
+            Some(change) if p.tension_extrapolation && change.len() == n => {
+                // ζⁿ + ω (ζⁿ − ζⁿ⁻¹), ω = dtⁿ/dtⁿ⁻¹ (exactly the change at a constant step)
+                match self.last_dt {
+                    Some(last) if last != dt => change.iter().map(|c| c * (dt / last)).collect(),
+                    _ => change.clone(),
+                }
+            }
             _ => vec![0.0; n],
         };
         let zeta: Vec<f64> = self
@@ -512,59 +645,90 @@ impl Simulation {
         if max_velocity > limit {
             return Err(self.blow_up(format!("membrane velocity relative to the imposed flow reached {max_velocity:.3e}, above the limit {limit:.3e} (guard.max_velocity·(1+Ca))")));
         }
+        // explicit vertex velocities Wⁿ: normal part, the membrane's mean velocity and
+        // the tangential smoothing
+        let reg_rate = p.mesh_regularization * p.capillary.max(1.0);
+        let mut explicit = Vec::with_capacity(n);
+        let mut offset = 0;
+        for (k, v) in self.state.vesicles.iter().enumerate() {
+            let g = &geoms[k];
+            let nk = counts[k];
+            let uk = &u[offset..offset + nk];
+            let mean_u = area_mean(uk, &g.vertex_areas);
+            let topo = &v.mesh.topology;
+            explicit.extend((0..nk).map(|i| {
+                let x = v.mesh.positions[i];
+                let nrm = g.vertex_normals[i];
+                let rel = uk[i] - mean_u;
+                let nb = topo.neighbors(i);
+                let centre =
+                    nb.iter().map(|&j| v.mesh.positions[j]).sum::<Vec3>() / nb.len() as f64;
+                let lap = centre - x;
+                let tangential = (lap - nrm * nrm.dot(&lap)) * reg_rate;
+                mean_u + nrm * rel.dot(&nrm) + tangential
+            }));
+            offset += nk;
+        }
+        let previous = self.last_velocity.as_ref().filter(|v| v.len() == n);
+        // step ratio ω = dtⁿ/dtⁿ⁻¹ of the variable-step formulas (1 at a constant step)
+        let ratio = self.last_dt.map_or(1.0, |last| dt / last);
+        let mut implicit_iterations = 0;
+        let mut implicit_seconds = 0.0;
+        let step_velocity: Vec<Vec3> = match (p.integrator, previous) {
+            (Integrator::Euler, _) | (Integrator::AdamsBashforth2, None) => explicit.clone(),
+            (Integrator::AdamsBashforth2, Some(prev)) => {
+                // xⁿ⁺¹ = xⁿ + dt ((1 + ω/2) Wⁿ − (ω/2) Wⁿ⁻¹)
+                let (a, b) = (1.0 + 0.5 * ratio, 0.5 * ratio);
+                explicit
+                    .iter()
+                    .zip(prev)
+                    .map(|(w, q)| w * a - q * b)
+                    .collect()
+            }
+            (Integrator::SemiImplicitBdf2, _) => {
+                let t4 = Instant::now();
+                let history = match (previous, &self.last_step_velocity) {
+                    (Some(prev), Some(w)) if w.len() == n => Some((prev.as_slice(), w.as_slice())),
+                    _ => None,
+                };
+                let tension: Vec<f64> = zeta.iter().zip(&delta).map(|(z, d)| z + d).collect();
+                let (w, iterations) = self.semi_implicit_velocity(
+                    &problem,
+                    ImplicitStep {
+                        geoms: &geoms,
+                        tension: &tension,
+                        contacts: &contacts,
+                        explicit: &explicit,
+                        history,
+                        dt,
+                        ratio,
+                        close,
+                    },
+                )?;
+                implicit_iterations = iterations;
+                implicit_seconds = t4.elapsed().as_secs_f64();
+                timings.stokes += implicit_seconds;
+                w
+            }
+        };
         // split per vesicle and move the vertices
         let mut velocities = Vec::with_capacity(counts.len());
         let mut offset = 0;
         let mut area_drift = Vec::new();
         let mut volume_drift = Vec::new();
-        let reg_rate = p.mesh_regularization * p.capillary.max(1.0);
-        let previous = match (&self.last_velocity, p.integrator) {
-            (Some(v), Integrator::AdamsBashforth2) if v.len() == n => Some(v.as_slice()),
-            _ => None,
-        };
-        let mut applied = Vec::with_capacity(n);
         for (k, v) in self.state.vesicles.iter_mut().enumerate() {
-            let g = &geoms[k];
             let nk = counts[k];
-            let uk = u[offset..offset + nk].to_vec();
             for (i, z) in v.tension.iter_mut().enumerate() {
                 *z += predicted[offset + i] + delta[offset + i];
             }
-            let weight: f64 = g.vertex_areas.iter().sum();
-            let mean_u = uk
-                .iter()
-                .zip(&g.vertex_areas)
-                .map(|(a, w)| a * *w)
-                .sum::<Vec3>()
-                / weight;
-            let topo = &v.mesh.topology;
-            let vertex_velocity: Vec<Vec3> = (0..nk)
-                .map(|i| {
-                    let x = v.mesh.positions[i];
-                    let nrm = g.vertex_normals[i];
-                    let rel = uk[i] - mean_u;
-                    let nb = topo.neighbors(i);
-                    let centre =
-                        nb.iter().map(|&j| v.mesh.positions[j]).sum::<Vec3>() / nb.len() as f64;
-                    let lap = centre - x;
-                    let tangential = (lap - nrm * nrm.dot(&lap)) * reg_rate;
-                    mean_u + nrm * rel.dot(&nrm) + tangential
-                })
-                .collect();
-            for (i, (x, w)) in v
+            for (x, w) in v
                 .mesh
                 .positions
                 .iter_mut()
-                .zip(&vertex_velocity)
-                .enumerate()
+                .zip(&step_velocity[offset..offset + nk])
             {
-                let step = match previous {
-                    Some(prev) => w * 1.5 - prev[offset + i] * 0.5,
-                    None => *w,
-                };
-                *x += step * p.dt;
+                *x += w * dt;
             }
-            applied.extend(vertex_velocity);
             let g_new = Geometry::new(&v.mesh.topology, &v.mesh.positions);
             volume_drift.push(g_new.volume / v.reference_volume - 1.0);
             area_drift.push(g_new.area / v.reference_area - 1.0);
@@ -572,9 +736,10 @@ impl Simulation {
                 // with an imposed mean tension the total area is free: fix the volume only
                 restore_area_and_volume(v, !p.tension.pin_mean);
             }
-            velocities.push(uk);
+            velocities.push(u[offset..offset + nk].to_vec());
             offset += nk;
         }
+        let applied = explicit;
         let separations = if p.contact_range > 0.0 && self.state.vesicles.len() > 1 {
             let h = geoms.iter().map(|g| g.mean_edge).fold(0.0, f64::max);
             let moved = separate_membranes(&mut self.state.vesicles, 0.2 * p.contact_range * h);
@@ -615,16 +780,21 @@ impl Simulation {
             return Err(err);
         }
         self.last_velocity = Some(applied);
+        self.last_step_velocity = Some(step_velocity);
         self.tension_change = Some(predicted.iter().zip(&delta).map(|(a, b)| a + b).collect());
         self.state.step += 1;
-        self.state.time += p.dt;
-        timings.other = t3.elapsed().as_secs_f64();
+        self.state.time += dt;
+        self.last_dt = Some(dt);
+        self.last_gap = Some(min_gap);
+        timings.other = t3.elapsed().as_secs_f64() - implicit_seconds;
         Ok(StepReport {
             step: self.state.step,
             time: self.state.time,
+            dt,
             velocities,
             tension_iterations: stats.iterations,
             tension_residual: stats.residual,
+            implicit_iterations,
             preconditioner_rebuilt: rebuilt,
             area_drift,
             volume_drift,
@@ -636,6 +806,167 @@ impl Simulation {
             timings,
             fresh_caches: std::mem::replace(&mut self.fresh_caches, false),
         })
+    }
+
+    /// Whether the membranes start this step within [`CLOSE_GAP_EDGES`] mean edges of
+    /// each other (the step is then [`StepParams::contact_dt`], if smaller than `dt`).
+    fn membranes_close(&mut self, geoms: &[Geometry]) -> bool {
+        if geoms.len() < 2 {
+            return false;
+        }
+        let gap = match self.last_gap {
+            Some(g) => g,
+            None => self.min_gap(),
+        };
+        let h = geoms.iter().map(|g| g.mean_edge).fold(0.0, f64::max);
+        gap < CLOSE_GAP_EDGES * h
+    }
+
+    /// The step velocity of [`Integrator::SemiImplicitBdf2`] from the explicit velocities
+    /// `Wⁿ` and, after the first step, `(Wⁿ⁻¹, wⁿ)`; returns it with the GMRES iterations.
+    fn semi_implicit_velocity(
+        &self,
+        problem: &TensionProblem,
+        input: ImplicitStep,
+    ) -> Result<(Vec<Vec3>, usize), SimError> {
+        let ImplicitStep {
+            geoms,
+            tension,
+            contacts,
+            explicit,
+            history,
+            dt,
+            ratio,
+            close,
+        } = input;
+        let p = &self.params;
+        let op = problem.operator;
+        let Some(tension_precond) = self.preconditioner.as_ref() else {
+            unreachable!("the tension solve of this step built the preconditioner")
+        };
+        // variable-step SBDF2 with ω = dtⁿ/dtⁿ⁻¹: α e − dt L e = (1+ω)Wⁿ − ωWⁿ⁻¹ − wⁿ,
+        // α = (1+2ω)/(1+ω) (3/2 at a constant step)
+        let (alpha, rhs): (f64, Vec<Vec3>) = match history {
+            Some((prev, w)) => (
+                (1.0 + 2.0 * ratio) / (1.0 + ratio),
+                explicit
+                    .iter()
+                    .zip(prev)
+                    .zip(w)
+                    .map(|((a, b), c)| a * (1.0 + ratio) - b * ratio - c)
+                    .collect(),
+            ),
+            None => (1.0, explicit.to_vec()),
+        };
+        let ranges: Vec<std::ops::Range<usize>> = (0..geoms.len()).map(|s| op.range(s)).collect();
+        let h = geoms.iter().map(|g| g.mean_edge).fold(0.0, f64::max);
+        // apart, the short-range self blocks stand in for S (the stiff modes are those of
+        // a few edges); close, the membranes' coupling through S is stiff too: the full S
+        let local = (!close).then(|| op.local_part(IMPLICIT_RADIUS_EDGES * h));
+        // the membrane force F_b − Dᵀζ at fixed ζ, per membrane
+        let membrane_force = |k: usize, positions: &[Vec3]| -> Vec<Vec3> {
+            let v = &self.state.vesicles[k];
+            let mut f = vec![Vec3::zeros(); positions.len()];
+            self.bending[k].energy_and_forces(positions, 1.0, &mut f);
+            let mut pull = vec![Vec3::zeros(); positions.len()];
+            weighted_area_gradient(
+                &v.mesh.topology,
+                positions,
+                &tension[ranges[k].clone()],
+                &mut pull,
+            );
+            f.iter_mut().zip(&pull).for_each(|(a, b)| *a -= b);
+            f
+        };
+        let base: Vec<Vec<Vec3>> = (0..geoms.len())
+            .into_par_iter()
+            .map(|k| membrane_force(k, &self.state.vesicles[k].mesh.positions))
+            .collect();
+        let n = explicit.len();
+        let mut tension_force = vec![Vec3::zeros(); n];
+        let mut force_change = vec![Vec3::zeros(); n];
+        let mut velocity = vec![Vec3::zeros(); n];
+        let mut rates = vec![0.0; n];
+        // unknowns [e (3n), ζ' (n)]: the velocity increment and the tension change
+        // (times dt) that keeps the linearised velocity change area-preserving,
+        // D S[dt J e − Dᵀ ζ'] = 0
+        let apply = |x: &[f64], out: &mut [f64]| {
+            let (e, zeta) = x.split_at(3 * n);
+            let e = as_vec3(e);
+            problem.tension_force(zeta, &mut tension_force);
+            // J e by a forward difference, displacing the vertices by at most 1e-6 h
+            let largest = e.iter().map(|x| x.norm()).fold(0.0, f64::max);
+            let eps = if largest > 0.0 {
+                1e-6 * h / largest
+            } else {
+                1.0
+            };
+            let changed: Vec<Vec<Vec3>> = (0..geoms.len())
+                .into_par_iter()
+                .map(|k| {
+                    let trial: Vec<Vec3> = self.state.vesicles[k]
+                        .mesh
+                        .positions
+                        .iter()
+                        .zip(&e[ranges[k].clone()])
+                        .map(|(x, d)| x + d * eps)
+                        .collect();
+                    membrane_force(k, &trial)
+                })
+                .collect();
+            for (k, r) in ranges.iter().enumerate() {
+                for (i, f) in force_change[r.clone()].iter_mut().enumerate() {
+                    *f = (changed[k][i] - base[k][i]) * (dt / eps) + tension_force[r.start + i];
+                }
+            }
+            // the contact repulsion, linearised about its current pairs
+            for c in contacts {
+                let change = c.force_change(&e) * dt;
+                force_change[c.vertex] += change;
+                for k in 0..3 {
+                    force_change[c.corners[k]] -= change * c.weights[k];
+                }
+            }
+            match &local {
+                Some(local) => local.apply(&force_change, &mut velocity),
+                None => op.apply(&force_change, &mut velocity),
+            }
+            let moved = normal_motion(&velocity, geoms, &ranges);
+            let (out_e, out_zeta) = out.split_at_mut(3 * n);
+            for ((o, ei), m) in out_e.chunks_exact_mut(3).zip(&e).zip(&moved) {
+                let v = ei * alpha - m;
+                o.copy_from_slice(v.as_slice());
+            }
+            problem.area_rates(&velocity, &mut rates);
+            out_zeta.copy_from_slice(&rates);
+        };
+        // block diagonal: 1/α on e, −M⁻¹ (the tension preconditioner) on ζ'
+        let precondition = |v: &[f64], out: &mut [f64]| {
+            let (v_e, v_zeta) = v.split_at(3 * n);
+            let (out_e, out_zeta) = out.split_at_mut(3 * n);
+            out_e.iter_mut().zip(v_e).for_each(|(o, x)| *o = x / alpha);
+            tension_precond.solve(v_zeta, out_zeta);
+            out_zeta.iter_mut().for_each(|x| *x = -*x);
+        };
+        let mut b: Vec<f64> = rhs.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+        b.resize(4 * n, 0.0);
+        let options = KrylovOptions {
+            tolerance: p.implicit.tolerance,
+            max_iterations: p.implicit.max_iterations,
+            restart: p.implicit.max_iterations,
+        };
+        let (e, stats) = gmres(apply, precondition, &b, &options).map_err(|(_, stats)| {
+            self.blow_up(format!(
+                "the semi-implicit solve did not converge: relative residual {:.3e} after {} iterations (solver.implicit_tolerance = {:.1e})",
+                stats.residual, stats.iterations, p.implicit.tolerance
+            ))
+        })?;
+        let e = as_vec3(&e[..3 * n]);
+        let w = match history {
+            Some((_, w)) => w.iter().zip(&e).map(|(a, b)| a + b).collect(),
+            None => e,
+        };
+        Ok((w, stats.iterations))
     }
 
     /// Updates the reversal count of [`Guard::oscillation_steps`] with this step's vertex
@@ -740,11 +1071,75 @@ pub fn contact_forces(
     strength: f64,
     forces: &mut [Vec3],
 ) -> usize {
+    let pairs = contact_pairs(vesicles, geoms, range, strength);
+    add_contact_forces(&pairs, forces);
+    pairs.len()
+}
+
+/// Adds each pair's force to its vertex and the opposite to the triangle's corners.
+fn add_contact_forces(pairs: &[ContactPair], forces: &mut [Vec3]) {
+    for c in pairs {
+        let force = c.force();
+        forces[c.vertex] += force;
+        for k in 0..3 {
+            forces[c.corners[k]] -= force * c.weights[k];
+        }
+    }
+}
+
+/// One vertex–triangle pair of [`contact_forces`] (global vertex numbering).
+#[derive(Debug, Clone, Copy)]
+struct ContactPair {
+    vertex: usize,
+    corners: [usize; 3],
+    weights: [f64; 3],
+    /// Outward normal of the other membrane's triangle.
+    normal: Vec3,
+    distance: f64,
+    range: f64,
+    /// Force density scale (κ/a³) and the vertex's dual area (a²).
+    strength: f64,
+    area: f64,
+}
+
+impl ContactPair {
+    /// `φ(d) = (d₀/max(d, 10⁻³ d₀) − 1)²`.
+    fn profile(&self) -> f64 {
+        (self.range / self.distance.max(1e-3 * self.range) - 1.0).powi(2)
+    }
+
+    /// Force on the vertex (its opposite goes to the corners), κ/a.
+    fn force(&self) -> Vec3 {
+        self.normal * (self.strength * self.profile() * self.area)
+    }
+
+    /// Linearised change of [`ContactPair::force`] for vertex displacements `e`, at
+    /// frozen triangle, weights and normal: `δd = n · (e_p − Σ w_k e_k)`,
+    /// `δF = n w φ'(d) δd`.
+    fn force_change(&self, e: &[Vec3]) -> Vec3 {
+        if self.distance < 1e-3 * self.range {
+            return Vec3::zeros();
+        }
+        let corner: Vec3 = (0..3).map(|k| e[self.corners[k]] * self.weights[k]).sum();
+        let dd = self.normal.dot(&(e[self.vertex] - corner));
+        let q = self.range / self.distance;
+        let slope = -2.0 * (q - 1.0) * q / self.distance;
+        self.normal * (self.strength * slope * self.area * dd)
+    }
+}
+
+/// The interacting pairs of [`contact_forces`].
+fn contact_pairs(
+    vesicles: &[Vesicle],
+    geoms: &[Geometry],
+    range: f64,
+    strength: f64,
+) -> Vec<ContactPair> {
     let mut offsets = vec![0];
     for v in vesicles {
         offsets.push(offsets.last().copied().unwrap_or(0) + v.mesh.n_vertices());
     }
-    let mut pairs = 0;
+    let mut pairs = Vec::new();
     for a in 0..vesicles.len() {
         for b in 0..vesicles.len() {
             if a == b {
@@ -763,15 +1158,16 @@ pub fn contact_forces(
                 if d >= d0 {
                     continue;
                 }
-                let normal = geoms[b].face_normals[f];
-                let density = strength * (d0 / d.max(1e-3 * d0) - 1.0).powi(2);
-                let force = normal * (density * geoms[a].vertex_areas[i]);
-                forces[offsets[a] + i] += force;
-                let face = topo_b.faces[f];
-                for k in 0..3 {
-                    forces[offsets[b] + face[k]] -= force * w[k];
-                }
-                pairs += 1;
+                pairs.push(ContactPair {
+                    vertex: offsets[a] + i,
+                    corners: topo_b.faces[f].map(|k| offsets[b] + k),
+                    weights: w,
+                    normal: geoms[b].face_normals[f],
+                    distance: d,
+                    range: d0,
+                    strength,
+                    area: geoms[a].vertex_areas[i],
+                });
             }
         }
     }
