@@ -1,9 +1,9 @@
 //! Accuracy against cost: the error in Δy on the reference case against the pair stage's
-//! wall time, for a set of method choices (integrator, dt, mesh level, point-sum
-//! precision, bending scheme).
+//! wall time, for a set of method choices (integrator — Euler, AB2, semi-implicit SBDF2 —,
+//! dt, mesh level, point-sum precision, bending scheme).
 //!
 //! ```text
-//! cargo run --release --example pareto -- [--out docs/pareto] [--only LABEL,LABEL...]
+//! cargo run --release --example pareto -- [--out docs/pareto] [--only LABEL,LABEL...] [--keep]
 //! ```
 //!
 //! The reference case is the default scene (ν = 0.95, Ca = 50, R12 from (−10, 0.5, 0) a
@@ -15,7 +15,8 @@
 //! check. Level-3 errors are time-discretisation and precision errors only: the level-3
 //! to level-4 difference (about 2 % at this close passage, docs/solver-core.md) is not in
 //! them. Writes `OUT.csv` and `OUT.svg` (log10 |error| against log10 seconds, the default
-//! choice marked).
+//! choice marked). `--keep` takes the configurations not named by `--only` (the reference
+//! included) from the existing `OUT.csv` instead of dropping them.
 use anyhow::{bail, Context, Result};
 use vesipair::cache;
 use vesipair::plot::{Chart, Series};
@@ -93,6 +94,62 @@ const CONFIGS: &[Config] = &[
         ],
     },
     Config {
+        label: "sbdf2_dt2.6e-3_c6e-4",
+        group: "sbdf2 (dt while apart, contact_dt when close)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.contact_dt=6e-4",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt2.6e-3_c8e-4",
+        group: "sbdf2 (dt while apart, contact_dt when close)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.contact_dt=8e-4",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt2.6e-3_c1e-3",
+        group: "sbdf2 (dt while apart, contact_dt when close)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.contact_dt=1e-3",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt5e-3_c8e-4",
+        group: "sbdf2 (dt while apart, contact_dt when close)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=5e-3",
+            "time.contact_dt=8e-4",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt2.6e-3_c1e-3_mixed",
+        group: "sbdf2 + mixed precision",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.contact_dt=1e-3",
+            "solver.kernel_precision=mixed",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt2.6e-3_c8e-4_mixed",
+        group: "sbdf2 + mixed precision",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.contact_dt=8e-4",
+            "solver.kernel_precision=mixed",
+        ],
+    },
+    Config {
         label: "L2_ab2_dt4e-4",
         group: "level 2",
         sets: &[
@@ -113,8 +170,8 @@ const CONFIGS: &[Config] = &[
 ];
 
 struct Outcome {
-    label: &'static str,
-    group: &'static str,
+    label: String,
+    group: String,
     sets: String,
     steps: u64,
     seconds: f64,
@@ -130,8 +187,8 @@ fn run(c: &Config) -> Result<Outcome> {
     let s = run_pair(&scene, PairStart::fresh(state), &mut Silent, &|| true)
         .with_context(|| format!("pair stage of {}", c.label))?;
     Ok(Outcome {
-        label: c.label,
-        group: c.group,
+        label: c.label.to_string(),
+        group: c.group.to_string(),
         sets: c.sets.join(" "),
         steps: s.steps,
         seconds: s.wall_seconds,
@@ -140,9 +197,27 @@ fn run(c: &Config) -> Result<Outcome> {
     })
 }
 
+/// One row of a CSV this example wrote.
+fn parse_row(line: &str) -> Result<Outcome> {
+    let f: Vec<&str> = line.split(',').collect();
+    if f.len() != 10 {
+        bail!("expected 10 fields, found {}", f.len());
+    }
+    Ok(Outcome {
+        label: f[0].to_string(),
+        group: f[1].to_string(),
+        sets: f[2].to_string(),
+        steps: f[3].parse()?,
+        seconds: f[4].parse()?,
+        delta_y: f[6].parse()?,
+        iterations: f[8].parse()?,
+    })
+}
+
 fn main() -> Result<()> {
     let mut out = String::from("docs/pareto");
     let mut only: Option<Vec<String>> = None;
+    let mut keep = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -156,7 +231,8 @@ fn main() -> Result<()> {
                         .collect(),
                 )
             }
-            other => bail!("unknown argument {other}; expected --out or --only"),
+            "--keep" => keep = true,
+            other => bail!("unknown argument {other}; expected --out, --only or --keep"),
         }
     }
     let default_scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &[])?;
@@ -166,11 +242,34 @@ fn main() -> Result<()> {
         default_scene.time.dt
     );
     let mut results = Vec::new();
+    // --keep: the rows of an existing OUT.csv that this run does not redo (the reference
+    // included), so that a few configurations can be added or rerun
+    let kept: Vec<Outcome> = if keep {
+        let path = format!("{out}.csv");
+        let text =
+            std::fs::read_to_string(&path).with_context(|| format!("--keep: reading {path}"))?;
+        text.lines()
+            .skip(1)
+            .map(|line| parse_row(line).with_context(|| format!("--keep: {path}: {line}")))
+            .collect::<Result<_>>()?
+    } else {
+        Vec::new()
+    };
+    let selected = |label: &str| match &only {
+        Some(o) => o.iter().any(|l| l == label) || (label == "reference" && !keep),
+        None => true,
+    };
     for c in CONFIGS {
-        if let Some(o) = &only {
-            if c.label != "reference" && !o.iter().any(|l| l == c.label) {
-                continue;
+        if !selected(c.label) {
+            if let Some(k) = kept.iter().find(|k| k.label == c.label) {
+                results.push(Outcome {
+                    label: k.label.clone(),
+                    group: k.group.clone(),
+                    sets: k.sets.clone(),
+                    ..*k
+                });
             }
+            continue;
         }
         let r = run(c)?;
         println!(
@@ -219,8 +318,8 @@ fn main() -> Result<()> {
     ];
     let mut groups: Vec<&str> = Vec::new();
     for r in results.iter().filter(|r| r.label != "reference") {
-        if !groups.contains(&r.group) {
-            groups.push(r.group);
+        if !groups.contains(&r.group.as_str()) {
+            groups.push(&r.group);
         }
     }
     let mut series: Vec<Series> = groups
@@ -268,6 +367,7 @@ fn main() -> Result<()> {
         notes: vec![
             format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
             "errors below 1e-6 drawn at 1e-6".into(),
+            "sbdf2: dt while apart, contact_dt within 3 mean edges".into(),
         ],
     };
     std::fs::write(format!("{out}.svg"), chart.to_svg())
