@@ -390,6 +390,9 @@ pub struct Simulation {
     /// [`Simulation::reset_caches`] (the gap is then recomputed from the state).
     last_dt: Option<f64>,
     last_gap: Option<f64>,
+    /// The step in progress started with the membranes close (for the remedy of a
+    /// blow-up).
+    stepping_close: bool,
     /// `dⁿ⁻¹ = vⁿ⁻¹ − vⁿ⁻²` and the number of consecutive growing reversals so far, with
     /// `|d|` when the run of reversals began (see [`Guard::oscillation_steps`]).
     last_velocity_change: Option<Vec<Vec3>>,
@@ -423,6 +426,7 @@ impl Simulation {
             last_step_velocity: None,
             last_dt: None,
             last_gap: None,
+            stepping_close: false,
             last_velocity_change: None,
             reversals: 0,
             reversal_start: 0.0,
@@ -454,10 +458,30 @@ impl Simulation {
             step: self.state.step + 1,
             time: self.state.time,
             cause,
-            remedy: format!(
-                "reduce time.dt (now {:.3e}) or refine the mesh; check the scene parameters",
-                self.params.dt
-            ),
+            remedy: self.remedy(),
+        }
+    }
+
+    /// What to change after a blow-up: the step that was in use.
+    fn remedy(&self) -> String {
+        let p = &self.params;
+        let generic = format!(
+            "reduce time.dt (now {:.3e}) or refine the mesh; check the scene parameters",
+            p.dt
+        );
+        if !self.stepping_close {
+            generic
+        } else if p.contact_dt > 0.0 && p.contact_dt < p.dt {
+            format!(
+                "the membranes are within {CLOSE_GAP_EDGES} mean edges, where the step is time.contact_dt: reduce it (now {:.3e}) or refine the mesh",
+                p.contact_dt
+            )
+        } else if p.integrator == Integrator::SemiImplicitBdf2 {
+            format!(
+                "the membranes are within {CLOSE_GAP_EDGES} mean edges and slide past each other by about Ca·|y|·dt per step: set time.contact_dt (about 8e-4 at level 3), or {generic}"
+            )
+        } else {
+            generic
         }
     }
 
@@ -475,6 +499,7 @@ impl Simulation {
             .collect();
         let n: usize = counts.iter().sum();
         let close = self.membranes_close(&geoms);
+        self.stepping_close = close;
         let dt = if close && p.contact_dt > 0.0 {
             p.dt.min(p.contact_dt)
         } else {
