@@ -473,6 +473,33 @@ mod tests {
         );
     }
 
+    /// The positions-only tension-force gradient is the same formula as the geometry's
+    /// `Dᵀ ζ`: equal to rounding on a prolate mesh with a varying ζ.
+    #[test]
+    fn weighted_area_gradient_equals_the_area_rates_transpose() {
+        let m = crate::mesh::prolate_vesicle(3, 0.9, 1.0, 0.4).unwrap();
+        let g = Geometry::new(&m.topology, &m.positions);
+        let zeta: Vec<f64> = m
+            .positions
+            .iter()
+            .map(|p| 1.0 + p.x * p.y - 0.3 * p.z)
+            .collect();
+        let (mut a, mut b) = (
+            vec![Vec3::zeros(); zeta.len()],
+            vec![Vec3::zeros(); zeta.len()],
+        );
+        g.area_rates_transpose(&m.topology, &zeta, &mut a);
+        weighted_area_gradient(&m.topology, &m.positions, &zeta, &mut b);
+        let scale = a.iter().map(|x| x.norm()).fold(0.0, f64::max);
+        let diff = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).norm())
+            .fold(0.0, f64::max);
+        println!("weighted_area_gradient vs area_rates_transpose: max difference {diff:.2e} (scale {scale:.2e})");
+        assert!(diff <= 1e-14 * scale, "difference {diff:.3e}");
+    }
+
     #[test]
     fn point_triangle_distance_cases() {
         let (a, b, c) = (Vec3::zeros(), Vec3::x(), Vec3::y());

@@ -251,3 +251,64 @@ fn near_singular_rule_recovers_flow_of_nearby_sphere() {
         }
     }
 }
+
+/// The short-range part of the single layer (`SingleLayer::local_part`, the operator of
+/// the semi-implicit step) against the full operator on a level-3 sphere: on a normal
+/// force varying on the mesh scale (wavelengths 2–6 mean edges) it must be within 60 % rms
+/// of the full operator (measured 31–49 %: the quality of a preconditioner, which is all
+/// the semi-implicit step needs of it), and several times better than on a smooth force
+/// (wavelength 4 a; measured 240 %), where the far field it drops dominates.
+#[test]
+fn the_local_part_reproduces_the_operator_on_mesh_scale_forces() {
+    let (m, g) = sphere(3);
+    let op = SingleLayer::new(
+        &[SurfaceRef {
+            topology: &m.topology,
+            positions: &m.positions,
+            geometry: &g,
+        }],
+        &QuadratureOptions::default(),
+    );
+    let h = g.mean_edge;
+    let local = op.local_part(3.0 * h);
+    let error = |wavelength: f64| {
+        let k = 2.0 * std::f64::consts::PI / wavelength;
+        let forces: Vec<Vec3> = m
+            .positions
+            .iter()
+            .zip(&g.vertex_normals)
+            .zip(&g.vertex_areas)
+            .map(|((x, n), a)| n * ((k * x.x).cos() * (k * x.y).cos() * (k * x.z).cos() * a))
+            .collect();
+        let (mut full, mut near) = (
+            vec![Vec3::zeros(); forces.len()],
+            vec![Vec3::zeros(); forces.len()],
+        );
+        op.apply(&forces, &mut full);
+        local.apply(&forces, &mut near);
+        let num: f64 = full
+            .iter()
+            .zip(&near)
+            .map(|(a, b)| (a - b).norm_squared())
+            .sum();
+        let den: f64 = full.iter().map(|a| a.norm_squared()).sum();
+        (num / den).sqrt()
+    };
+    let mut fine: f64 = 0.0;
+    for w in [2.0, 3.0, 6.0] {
+        let e = error(w * h);
+        println!("local part: wavelength {w} h: rms error {e:.3}");
+        fine = fine.max(e);
+    }
+    let smooth = error(4.0);
+    println!(
+        "local part ({} blocks for {} vertices): rms error at most {fine:.3} at wavelengths 2–6 h, {smooth:.3} at wavelength 4 a",
+        local.blocks(),
+        m.positions.len()
+    );
+    assert!(fine < 0.6, "mesh-scale force: rms error {fine:.3}");
+    assert!(
+        smooth > 3.0 * fine,
+        "the local part is as good on smooth forces ({smooth:.3})"
+    );
+}

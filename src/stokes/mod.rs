@@ -365,9 +365,10 @@ impl<'q> SingleLayer<'q> {
     /// The short-range part of each membrane's self block: for every target, the point
     /// rule over its own membrane's vertices closer than `radius` (a), tapered by
     /// `(1 − r²/radius²)²`, plus its singular corrections and the `S_h[n]` subtraction;
-    /// no coupling between membranes. It reproduces the operator on forces that vary on
-    /// the scale of a few edges (the stiff modes of bending) at a small fraction of a full
-    /// sum's cost, and is the approximate operator of the semi-implicit time step.
+    /// no coupling between membranes. On forces that vary on the scale of a few edges (the
+    /// stiff modes of bending) it approximates the operator to 30–50 % rms (level-3 sphere,
+    /// radius 3 edges; 240 % on a smooth force) at a small fraction of a full sum's cost:
+    /// enough for the approximate operator of the semi-implicit time step.
     pub fn local_part(&self, radius: f64) -> LocalSingleLayer {
         let r2 = radius * radius;
         let rows: Vec<Vec<Block>> = (0..self.len())
