@@ -90,16 +90,14 @@ impl Hessenberg {
     }
 }
 
-/// Solves `A x = b`. Returns `x` and the statistics; `Err` carries them when the
-/// tolerance was not reached within `max_iterations` (the best `x` found is returned
-/// with the error, for a caller that can use it).
-#[allow(clippy::type_complexity)]
+/// Solves `A x = b`. Returns `x` and the statistics, or `Err` with the statistics when
+/// the tolerance was not reached within `max_iterations`.
 pub fn gmres(
     mut apply: impl FnMut(&[f64], &mut [f64]),
     mut precondition: impl FnMut(&[f64], &mut [f64]),
     b: &[f64],
     options: &KrylovOptions,
-) -> Result<(Vec<f64>, KrylovStats), (Vec<f64>, KrylovStats)> {
+) -> Result<(Vec<f64>, KrylovStats), KrylovStats> {
     let n = b.len();
     let mut x = vec![0.0; n];
     let b_norm = dot(b, b).sqrt();
@@ -163,7 +161,7 @@ pub fn gmres(
     if rel <= options.tolerance {
         Ok((x, stats))
     } else {
-        Err((x, stats))
+        Err(stats)
     }
 }
 

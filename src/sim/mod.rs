@@ -79,7 +79,7 @@ pub struct StepParams {
     /// Tangential mesh smoothing rate relative to `max(Ca, 1)`.
     pub mesh_regularization: f64,
     /// Numerical contact repulsion: range in mean edge lengths (0 disables) and strength
-    /// relative to `max(Ca, 1)`; see [`contact_forces`].
+    /// relative to `max(Ca, 1)` (the model: see `contact_pairs` in this module).
     pub contact_range: f64,
     pub contact_strength: f64,
     /// Project each membrane back onto its reference area and volume after every step
@@ -835,7 +835,7 @@ impl Simulation {
 
     /// Whether the membranes start this step within [`CLOSE_GAP_EDGES`] mean edges of
     /// each other (the step is then [`StepParams::contact_dt`], if smaller than `dt`).
-    fn membranes_close(&mut self, geoms: &[Geometry]) -> bool {
+    fn membranes_close(&self, geoms: &[Geometry]) -> bool {
         if geoms.len() < 2 {
             return false;
         }
@@ -890,18 +890,12 @@ impl Simulation {
         let local = (!close).then(|| op.local_part(IMPLICIT_RADIUS_EDGES * h));
         // the membrane force F_b − Dᵀζ at fixed ζ, per membrane
         let membrane_force = |k: usize, positions: &[Vec3]| -> Vec<Vec3> {
-            let v = &self.state.vesicles[k];
-            let mut f = vec![Vec3::zeros(); positions.len()];
-            self.bending[k].energy_and_forces(positions, 1.0, &mut f);
-            let mut pull = vec![Vec3::zeros(); positions.len()];
-            weighted_area_gradient(
-                &v.mesh.topology,
+            membrane_forces_with(
+                &self.bending[k],
+                &self.state.vesicles[k].mesh.topology,
                 positions,
                 &tension[ranges[k].clone()],
-                &mut pull,
-            );
-            f.iter_mut().zip(&pull).for_each(|(a, b)| *a -= b);
-            f
+            )
         };
         let base: Vec<Vec<Vec3>> = (0..geoms.len())
             .into_par_iter()
@@ -980,7 +974,7 @@ impl Simulation {
             max_iterations: p.implicit.max_iterations,
             restart: p.implicit.max_iterations,
         };
-        let (e, stats) = gmres(apply, precondition, &b, &options).map_err(|(_, stats)| {
+        let (e, stats) = gmres(apply, precondition, &b, &options).map_err(|stats| {
             self.blow_up(format!(
                 "the semi-implicit solve did not converge: relative residual {:.3e} after {} iterations (solver.implicit_tolerance = {:.1e})",
                 stats.residual, stats.iterations, p.implicit.tolerance
@@ -1070,35 +1064,31 @@ pub fn membrane_forces(
     tension: &[f64],
     scheme: BendingScheme,
 ) -> Vec<Vec3> {
-    let mut bending = vec![Vec3::zeros(); positions.len()];
-    Bending::new(scheme, topology).energy_and_forces(positions, 1.0, &mut bending);
+    membrane_forces_with(
+        &Bending::new(scheme, topology),
+        topology,
+        positions,
+        tension,
+    )
+}
+
+/// [`membrane_forces`] with a bending operator already built for `topology` (what the
+/// semi-implicit step evaluates at every GMRES iteration).
+pub fn membrane_forces_with(
+    bending: &Bending,
+    topology: &Topology,
+    positions: &[Vec3],
+    tension: &[f64],
+) -> Vec<Vec3> {
+    let mut forces = vec![Vec3::zeros(); positions.len()];
+    bending.energy_and_forces(positions, 1.0, &mut forces);
     let mut area_gradient = vec![Vec3::zeros(); positions.len()];
-    Geometry::new(topology, positions).area_rates_transpose(topology, tension, &mut area_gradient);
-    bending
+    weighted_area_gradient(topology, positions, tension, &mut area_gradient);
+    forces
         .iter()
         .zip(&area_gradient)
         .map(|(b, g)| b - g)
         .collect()
-}
-
-/// Adds a short-range repulsion between membranes to `forces` (global numbering) and
-/// returns the number of interacting vertex–triangle pairs. A vertex `p` of one membrane
-/// at distance `d < d₀ = range · h` (h the larger mean edge length) from the closest
-/// point `c` of the other membrane feels the force density `strength · (d₀/d − 1)²`
-/// (κ/a³) along the other membrane's outward normal at `c` (so a vertex that has crossed
-/// is pushed back out), applied with its dual area; the opposite force goes to the
-/// triangle's corners by the barycentric weights of `c` (no net force). It acts only
-/// where the gap is thinner than the mesh resolves and keeps membranes from crossing.
-pub fn contact_forces(
-    vesicles: &[Vesicle],
-    geoms: &[Geometry],
-    range: f64,
-    strength: f64,
-    forces: &mut [Vec3],
-) -> usize {
-    let pairs = contact_pairs(vesicles, geoms, range, strength);
-    add_contact_forces(&pairs, forces);
-    pairs.len()
 }
 
 /// Adds each pair's force to its vertex and the opposite to the triangle's corners.
@@ -1112,7 +1102,7 @@ fn add_contact_forces(pairs: &[ContactPair], forces: &mut [Vec3]) {
     }
 }
 
-/// One vertex–triangle pair of [`contact_forces`] (global vertex numbering).
+/// One vertex–triangle pair of [`contact_pairs`] (global vertex numbering).
 #[derive(Debug, Clone, Copy)]
 struct ContactPair {
     vertex: usize,
@@ -1153,7 +1143,13 @@ impl ContactPair {
     }
 }
 
-/// The interacting pairs of [`contact_forces`].
+/// The vertex–triangle pairs of the short-range repulsion between membranes. A vertex
+/// `p` of one membrane at distance `d < d₀ = range · h` (h the larger mean edge length)
+/// from the closest point `c` of the other membrane feels the force density `strength · (d₀/d − 1)²`
+/// (κ/a³) along the other membrane's outward normal at `c` (so a vertex that has crossed
+/// is pushed back out), applied with its dual area; the opposite force goes to the
+/// triangle's corners by the barycentric weights of `c` (no net force). It acts only
+/// where the gap is thinner than the mesh resolves and keeps membranes from crossing.
 fn contact_pairs(
     vesicles: &[Vesicle],
     geoms: &[Geometry],
