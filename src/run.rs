@@ -56,6 +56,7 @@ pub fn step_params(scene: &Scene) -> StepParams {
             tolerance: s.implicit_tolerance,
             max_iterations: s.implicit_max_iterations as usize,
         },
+        far_tolerance: s.far_tolerance,
         quadrature_drift: 0.02,
         guard: Guard {
             max_velocity: scene.guard.max_velocity,
@@ -159,6 +160,10 @@ pub struct PairSummary {
     /// non-penetration step over the run (0 unless the gap closed below the mesh scale).
     pub contact_steps: u64,
     pub separations: u64,
+    /// Steps that coupled the membranes through their coarser mesh levels
+    /// (`solver.far_tolerance`).
+    #[serde(default)]
+    pub far_coupling_steps: u64,
     pub capillary: f64,
     pub dt: f64,
     pub mesh_levels: [u32; 2],
@@ -207,6 +212,7 @@ pub struct PairStats {
     pub residual_max: f64,
     pub contact_steps: u64,
     pub separations: u64,
+    pub far_coupling_steps: u64,
     /// Sum of the steps' wall times (s).
     pub wall_seconds: f64,
     pub last_r12: Vec3,
@@ -235,6 +241,7 @@ impl PairStats {
         self.residual_max = self.residual_max.max(report.tension_residual);
         self.contact_steps += u64::from(report.contact_pairs > 0);
         self.separations += report.separations as u64;
+        self.far_coupling_steps += u64::from(report.far_coupling);
         self.wall_seconds += report.timings.total();
         self.last_r12 = r12;
     }
@@ -400,6 +407,7 @@ pub fn run_pair(
         tension_iterations_mean: stats.iterations_total as f64 / stats.steps.max(1) as f64,
         tension_residual_max: stats.residual_max,
         contact_steps: stats.contact_steps,
+        far_coupling_steps: stats.far_coupling_steps,
         separations: stats.separations,
         capillary: scene.flow.capillary,
         dt: scene.time.dt,

@@ -271,9 +271,11 @@ impl BendingSchemeName {
 #[serde(rename_all = "snake_case")]
 pub enum KernelPrecisionName {
     /// Every pair in double precision.
-    #[default]
     F64,
-    /// Pairs in single precision about per-membrane origins, sums in double precision.
+    /// Pairs in single precision about per-membrane origins, sums in double precision
+    /// (the default: about 1e-7 relative error per sum, far below the discretisation
+    /// error, for half the cost; docs/speed-accuracy.md).
+    #[default]
     Mixed,
 }
 
@@ -293,7 +295,8 @@ impl KernelPrecisionName {
 pub struct Solver {
     /// Bending-force discretisation.
     pub bending_scheme: BendingSchemeName,
-    /// Arithmetic of the direct point sum: `f64`, or `mixed` (f32 pairs, f64 sums).
+    /// Arithmetic of the direct point sum: `mixed` (f32 pairs, f64 sums; the default) or
+    /// `f64`.
     pub kernel_precision: KernelPrecisionName,
     /// Relative residual of the iterative tension solve, in (0, 1).
     pub tension_tolerance: f64,
@@ -309,6 +312,11 @@ pub struct Solver {
     pub mesh_regularization: f64,
     /// Near-singular quadrature within this many mean edge lengths of the other membrane, ≥ 0.
     pub near_field_edges: f64,
+    /// Error budget of the cheaper coupling between distant membranes (their coarser mesh
+    /// levels): it is used while its estimated largest error in the velocity one membrane
+    /// induces on the other stays below this fraction of `max(Ca, 1)` (the imposed flow's
+    /// velocity 1 a off the axis, κ/(η a²)), in [0, 1); 0 always couples at full resolution.
+    pub far_tolerance: f64,
     /// Range of the numerical contact repulsion between membranes, in mean edge lengths
     /// (vertex pairs closer than this repel), ≥ 0; 0 disables it.
     pub contact_range: f64,
@@ -327,7 +335,7 @@ impl Default for Solver {
     fn default() -> Self {
         Solver {
             bending_scheme: BendingSchemeName::Julicher,
-            kernel_precision: KernelPrecisionName::F64,
+            kernel_precision: KernelPrecisionName::Mixed,
             tension_tolerance: 1e-8,
             tension_max_iterations: 100,
             implicit_tolerance: 1e-4,
@@ -335,6 +343,7 @@ impl Default for Solver {
             area_relaxation_time: 0.05,
             mesh_regularization: 0.0,
             near_field_edges: 3.0,
+            far_tolerance: 1e-5,
             contact_range: 1.0,
             contact_strength: 50.0,
             preconditioner_refresh: 100,
@@ -624,6 +633,9 @@ impl Scene {
             ">= 0",
             |v| v >= 0.0,
         )?;
+        finite("solver.far_tolerance", s.far_tolerance, "[0, 1)", |v| {
+            (0.0..1.0).contains(&v)
+        })?;
         finite("solver.near_field_edges", s.near_field_edges, ">= 0", |v| {
             v >= 0.0
         })?;
@@ -753,7 +765,7 @@ impl Scene {
             );
         }
         if s.kernel_precision != KernelPrecisionName::F64 {
-            // only written when not the default, so that existing cache keys stay valid
+            // only written when not f64, so that the cache keys of f64 runs stay valid
             let _ = writeln!(
                 out,
                 "solver.kernel_precision={}",
@@ -1174,6 +1186,12 @@ mod tests {
             "0",
         );
         assert_invalid(
+            &["solver.far_tolerance=-1e-5"],
+            "solver.far_tolerance",
+            "-0.00001",
+        );
+        assert_invalid(&["solver.far_tolerance=1"], "solver.far_tolerance", "1");
+        assert_invalid(
             &["solver.tension_max_iterations=0"],
             "solver.tension_max_iterations",
             "0",
@@ -1311,7 +1329,7 @@ mod tests {
         assert_ne!(with(&["time.dt=2e-4"]).relax_key(0), key);
         assert_ne!(with(&["flow.capillary=10"]).relax_key(0), key);
         assert_ne!(with(&["solver.bending_scheme=cotangent"]).relax_key(0), key);
-        assert_ne!(with(&["solver.kernel_precision=mixed"]).relax_key(0), key);
+        assert_ne!(with(&["solver.kernel_precision=f64"]).relax_key(0), key);
         assert_ne!(with(&["time.integrator=euler"]).relax_key(0), key);
         let semi = with(&["time.integrator=sbdf2"]).relax_key(0);
         assert_ne!(semi, key);

@@ -17,7 +17,7 @@
 use crate::geometry::Geometry;
 use crate::krylov::{dot, Hessenberg};
 use crate::mesh::{Topology, Vec3};
-use crate::stokes::{SingleLayer, SurfaceRef};
+use crate::stokes::{SelfColumns, SingleLayer, SurfaceRef};
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use rayon::prelude::*;
@@ -136,13 +136,14 @@ impl Preconditioner {
     /// costs O(N)) and factorises it. With `pin_mean` a rank-one term `c·11ᵀ` makes the
     /// block invertible on a sphere.
     pub fn build(problem: &TensionProblem, pin_mean: bool) -> Result<Self, TensionError> {
-        let mut blocks = Vec::new();
+        let mut matrices = Vec::new();
         let mut ranges = Vec::new();
         for (s, surf) in problem.surfaces.iter().enumerate() {
             let n = surf.positions.len();
+            let self_block = problem.operator.self_columns(s);
             let columns: Vec<Vec<f64>> = (0..n)
                 .into_par_iter()
-                .map(|k| self_block_column(problem.operator, s, surf, k))
+                .map(|k| self_block_column(&self_block, surf, k))
                 .collect();
             let scale = columns
                 .iter()
@@ -150,33 +151,47 @@ impl Preconditioner {
                 .map(|(k, c)| c[k].abs())
                 .fold(0.0, f64::max);
             let shift = if pin_mean { scale / n as f64 } else { 0.0 };
-            let m = Mat::<f64>::from_fn(n, n, |i, j| columns[j][i] + shift);
-            let lu = m.partial_piv_lu();
+            matrices.push(Mat::<f64>::from_fn(n, n, |i, j| columns[j][i] + shift));
+            ranges.push(problem.operator.range(s));
+        }
+        // one sequential factorisation per membrane, the membranes in parallel:
+        // bitwise the same whatever the thread count
+        let blocks: Vec<_> = matrices
+            .into_par_iter()
+            .map(|m| m.partial_piv_lu())
+            .collect();
+        for (s, lu) in blocks.iter().enumerate() {
+            let n = ranges[s].len();
             let probe = lu.solve(Mat::<f64>::from_fn(n, 1, |_, _| 1.0));
             if !(0..n).all(|i| probe[(i, 0)].is_finite()) {
                 return Err(TensionError::SingularPreconditioner { membrane: s });
             }
-            blocks.push(lu);
-            ranges.push(problem.operator.range(s));
         }
         Ok(Self { blocks, ranges })
     }
 
-    /// `out ≈ M⁻¹ r`, membrane by membrane.
+    /// `out ≈ M⁻¹ r`, membrane by membrane (in parallel).
     pub fn solve(&self, r: &[f64], out: &mut [f64]) {
-        for (lu, range) in self.blocks.iter().zip(&self.ranges) {
-            let n = range.len();
-            let rhs = Mat::<f64>::from_fn(n, 1, |i, _| r[range.start + i]);
-            let x = lu.solve(rhs);
-            for i in 0..n {
+        let parts: Vec<Mat<f64>> = self
+            .blocks
+            .par_iter()
+            .zip(&self.ranges)
+            .map(|(lu, range)| {
+                lu.solve(Mat::<f64>::from_fn(range.len(), 1, |i, _| {
+                    r[range.start + i]
+                }))
+            })
+            .collect();
+        for (x, range) in parts.iter().zip(&self.ranges) {
+            for i in 0..range.len() {
                 out[range.start + i] = x[(i, 0)];
             }
         }
     }
 }
 
-/// Column `k` of membrane `s`'s self block of M.
-fn self_block_column(op: &SingleLayer, s: usize, surf: &SurfaceRef, k: usize) -> Vec<f64> {
+/// Column `k` of a membrane's self block of M: `D S Dᵀ e_k`.
+fn self_block_column(self_block: &SelfColumns, surf: &SurfaceRef, k: usize) -> Vec<f64> {
     let topo: &Topology = surf.topology;
     let geom: &Geometry = surf.geometry;
     let mut support: Vec<(usize, Vec3)> = Vec::with_capacity(8);
@@ -191,7 +206,7 @@ fn self_block_column(op: &SingleLayer, s: usize, surf: &SurfaceRef, k: usize) ->
         }
     }
     let mut u = vec![Vec3::zeros(); surf.positions.len()];
-    op.apply_own_sparse(s, &support, &mut u);
+    self_block.apply_sparse(&support, &mut u);
     let mut col = vec![0.0; u.len()];
     geom.area_rates(topo, &u, &mut col);
     col

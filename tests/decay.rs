@@ -36,6 +36,7 @@ pub fn params(capillary: f64, dt: f64, bending: BendingScheme) -> StepParams {
         integrator: vesipair::sim::Integrator::Euler,
         implicit: Default::default(),
         contact_dt: 0.0,
+        far_tolerance: 0.0,
         quadrature_drift: 0.02,
         guard: Guard {
             max_velocity: 1e3,

@@ -213,3 +213,58 @@ fn a_single_vesicle_computes_no_pair_terms() {
     );
     assert!(r.near_pairs > 0);
 }
+
+/// The far coupling switches itself on from its error budget, not a distance (level 2,
+/// budget 1e-4: its estimated error is 2e-5 of Ca at 10 a, 1e-3 at 3 a): a pair 10 a
+/// apart uses it after the first error estimate and moves as with full coupling to
+/// within a small fraction of its displacement; a pair 3 a apart never does; with
+/// `solver.far_tolerance = 0` it is never used; and a one-vesicle simulation computes
+/// no pair terms at all.
+#[test]
+fn the_far_coupling_is_chosen_by_its_error_budget() {
+    let steps = 24;
+    let run = |extra: &[&str]| {
+        let scene = coarse_scene(extra);
+        let mut sim = pair_sim(&scene);
+        let mut far = 0;
+        for _ in 0..steps {
+            far += usize::from(sim.step().expect("stable").far_coupling);
+        }
+        (far, sim.state.r12())
+    };
+    let (far, r12) = run(&["pair.x0=-10", "solver.far_tolerance=1e-4"]);
+    let (none, r12_full) = run(&["pair.x0=-10", "solver.far_tolerance=0"]);
+    let (close, _) = run(&["solver.far_tolerance=1e-4"]);
+    let scene = coarse_scene(&[]);
+    // the budget bounds each vertex's velocity error by 1e-4·Ca: over the run's time,
+    // R12 (a difference of two centroids) can be off by at most twice that times t
+    let bound = 2.0 * 1e-4 * scene.flow.capillary * steps as f64 * scene.time.dt;
+    let difference = (r12 - r12_full).norm();
+    println!(
+        "10 a apart: far coupling in {far} of {steps} steps, R12 differs from full coupling by {difference:.3e} a (budget bound {bound:.3e} a); 3 a apart: {close} steps"
+    );
+    assert_eq!(
+        far,
+        steps - 1,
+        "far apart the far coupling is used from step 2"
+    );
+    assert_eq!(none, 0, "far_tolerance = 0 turns it off");
+    assert_eq!(close, 0, "3 a apart its error is above the budget");
+    assert!(
+        difference > 0.0 && difference < bound,
+        "{difference:.3e} against {bound:.3e}"
+    );
+
+    let v = initial_vesicle(&scene, 0).expect("mesh");
+    let state = vesipair::sim::State {
+        vesicles: vec![v],
+        time: 0.0,
+        step: 0,
+    };
+    let mut sim = Simulation::new(state, step_params(&scene));
+    for _ in 0..3 {
+        let r = sim.step().expect("stable");
+        assert!(!r.far_coupling && r.far_error.is_none() && r.near_pairs == 0);
+        assert!(r.contact_pairs == 0 && r.min_gap.is_infinite());
+    }
+}

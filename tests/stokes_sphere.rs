@@ -312,3 +312,109 @@ fn the_local_part_reproduces_the_operator_on_mesh_scale_forces() {
         "the local part is as good on smooth forces ({smooth:.3})"
     );
 }
+
+/// The far coupling (forces gathered onto the next coarser icosphere level, the first
+/// moment restored) against the full vertex rule between two level-3 prolate spheroids
+/// (a = 1.2, b = c = 0.9) carrying their bending forces, side by side along x at centre
+/// distances 3–20: its error relative to the coupling itself falls off with distance
+/// (observed order printed), and the estimate from one and two levels down (what the
+/// solver's error budget uses) stays within a factor 3 of the measured error.
+#[test]
+fn the_far_coupling_and_its_error_estimate_against_the_full_sum() {
+    use vesipair::bending::{Bending, BendingScheme};
+    use vesipair::stokes::far::Hierarchy;
+    let m = vesipair::mesh::ellipsoid(3, [1.2, 0.9, 0.9]).expect("mesh");
+    let n = m.n_vertices();
+    let bending = Bending::new(BendingScheme::Julicher, &m.topology);
+    let mut f = vec![Vec3::zeros(); n];
+    bending.energy_and_forces(&m.positions, 1.0, &mut f);
+    let h = Hierarchy::new(&m.topology, 2).expect("icosphere levels");
+    let hierarchies = [h.clone(), h];
+    let mut relative = Vec::new();
+    let distances = [3.0, 4.0, 6.0, 10.0, 20.0];
+    for x in distances {
+        // the second one rotated by 90° about z, so that the pair is not symmetric
+        let pa: Vec<Vec3> = m
+            .positions
+            .iter()
+            .map(|p| p - Vec3::new(x / 2.0, 0.0, 0.0))
+            .collect();
+        let pb: Vec<Vec3> = m
+            .positions
+            .iter()
+            .map(|p| Vec3::new(-p.y, p.x, p.z) + Vec3::new(x / 2.0, 0.3, 0.0))
+            .collect();
+        let fb: Vec<Vec3> = f.iter().map(|p| Vec3::new(-p.y, p.x, p.z)).collect();
+        let forces: Vec<Vec3> = f.iter().chain(fb.iter()).copied().collect();
+        let ga = vesipair::geometry::Geometry::new(&m.topology, &pa);
+        let gb = vesipair::geometry::Geometry::new(&m.topology, &pb);
+        let surfaces = [
+            SurfaceRef {
+                topology: &m.topology,
+                positions: &pa,
+                geometry: &ga,
+            },
+            SurfaceRef {
+                topology: &m.topology,
+                positions: &pb,
+                geometry: &gb,
+            },
+        ];
+        let options = QuadratureOptions::default();
+        let full = SingleLayer::new(&surfaces, &options);
+        let mut far = SingleLayer::new(&surfaces, &options);
+        far.use_far_coupling(&hierarchies);
+        let (mut u_full, mut u_far) = (vec![Vec3::zeros(); 2 * n], vec![Vec3::zeros(); 2 * n]);
+        full.apply(&forces, &mut u_full);
+        far.apply(&forces, &mut u_far);
+        // the coupling alone: the full result minus each membrane on its own
+        let mut own = Vec::new();
+        for s in 0..2 {
+            let alone = SingleLayer::new(&surfaces[s..s + 1], &options);
+            let mut u = vec![Vec3::zeros(); n];
+            alone.apply(&forces[s * n..(s + 1) * n], &mut u);
+            own.extend(u);
+        }
+        let coupling = u_full
+            .iter()
+            .zip(&own)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        let error = u_full
+            .iter()
+            .zip(&u_far)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        let estimate = full
+            .far_coupling_error(&hierarchies, &forces)
+            .expect("levels");
+        println!(
+            "centres {x:4.1} a apart: coupling {coupling:.3e}, far-coupling error {error:.3e} ({:.2e} of it), estimate {estimate:.3e} ({:.2}× the error)",
+            error / coupling,
+            estimate / error
+        );
+        assert!(
+            estimate > error / 3.0 && estimate < 3.0 * error,
+            "{x} a: estimate {estimate:.3e} against error {error:.3e}"
+        );
+        relative.push(error / coupling);
+    }
+    for k in 1..relative.len() {
+        let order = (relative[k - 1] / relative[k]).ln() / (distances[k] / distances[k - 1]).ln();
+        println!(
+            "relative error order {:.2} between {} and {} a",
+            order,
+            distances[k - 1],
+            distances[k]
+        );
+        assert!(
+            relative[k] < relative[k - 1],
+            "the relative error must fall with distance"
+        );
+    }
+    assert!(
+        relative[3] < 3e-3,
+        "at 10 a: {:.3e} of the coupling",
+        relative[3]
+    );
+}

@@ -422,7 +422,7 @@ def run(args, summary, rust, rep):
             elif topic == "/solver":
                 solvers[msg.sequence] = (d.dt, d.tension_iterations, d.tension_residual,
                                          list(d.area_drift), list(d.volume_drift),
-                                         d.separations)
+                                         d.separations, d.far_coupling)
             elif topic.endswith("/mesh"):
                 i = int(topic.split("/")[2])
                 rep.tally("mesh: vesicle field, step == sequence, triangles valid",
@@ -546,6 +546,7 @@ def run(args, summary, rust, rep):
         ("min_gap_x", gap_x),
         ("contact_steps", contact_steps),
         ("separations", sum(v[5] for v in solvers.values())),
+        ("far_coupling_steps", sum(1 for v in solvers.values() if v[6])),
         ("tension_residual_max", max((v[2] for v in solvers.values()), default=0.0)),
         ("area_drift_max", max((abs(x) for v in solvers.values() for x in v[3]), default=0.0)),
         ("volume_drift_max", max((abs(x) for v in solvers.values() for x in v[4]), default=0.0)),

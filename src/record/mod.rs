@@ -648,6 +648,9 @@ impl Recorder {
             max_velocity: report.max_velocity,
             separations: report.separations as u32,
             checkpoint: report.fresh_caches,
+            implicit_iterations: report.implicit_iterations as u32,
+            far_coupling: report.far_coupling,
+            far_error: report.far_error.unwrap_or(-1.0),
         };
         self.send(self.channels.solver, step, t, &solver);
         if step % self.options.viz_every == 0 {

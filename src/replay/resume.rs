@@ -180,8 +180,7 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
             velocities: Vec::new(),
             tension_iterations: s.tension_iterations as usize,
             tension_residual: s.tension_residual,
-            // not recorded
-            implicit_iterations: 0,
+            implicit_iterations: s.implicit_iterations as usize,
             preconditioner_rebuilt: s.preconditioner_rebuilt,
             area_drift: s.area_drift.clone(),
             volume_drift: s.volume_drift.clone(),
@@ -190,6 +189,8 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
             contact_pairs: p.contact_pairs as usize,
             // not recorded; the run statistics rebuilt here do not use it
             near_pairs: 0,
+            far_coupling: s.far_coupling,
+            far_error: (s.far_error >= 0.0).then_some(s.far_error),
             separations: s.separations as usize,
             timings: StepTimings {
                 stokes: s.stokes_seconds,

@@ -15,6 +15,7 @@ use crate::geometry::{
 };
 use crate::krylov::{gmres, KrylovOptions};
 use crate::mesh::{Mesh, Topology, Vec3};
+use crate::stokes::far::Hierarchy;
 use crate::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 use crate::tension::{
     solve_increment, Preconditioner, TensionError, TensionOptions, TensionProblem,
@@ -100,6 +101,11 @@ pub struct StepParams {
     /// `min(dt, contact_dt)`; 0 keeps `dt` throughout. The integrators use their
     /// variable-step forms across the change.
     pub contact_dt: f64,
+    /// Error budget of the far coupling between membranes (see
+    /// [`crate::stokes::SingleLayer::use_far_coupling`]): used for a step when the last
+    /// step's estimate of its largest velocity error was below `far_tolerance · max(Ca, 1)`;
+    /// 0 disables it.
+    pub far_tolerance: f64,
     /// A membrane's self quadrature (singular corrections, `S_h[n]`) is reused until a
     /// vertex has moved this many mean edge lengths relative to its centroid.
     pub quadrature_drift: f64,
@@ -314,6 +320,12 @@ pub struct StepReport {
     /// near-singular rule this step: the pair terms beyond the direct sum (0 for one
     /// membrane).
     pub near_pairs: usize,
+    /// This step coupled the membranes through their coarser levels (the far coupling),
+    /// and the estimate of that coupling's largest velocity error relative to `max(Ca, 1)`
+    /// that decided it (`None` when the membranes are close, for one membrane, or before
+    /// the first estimate).
+    pub far_coupling: bool,
+    pub far_error: Option<f64>,
     /// Vertices the last-resort non-penetration step moved (closer than
     /// `0.2 · contact_range` mean edges to the other membrane): see [`separate_membranes`].
     pub separations: usize,
@@ -361,6 +373,21 @@ impl Observer for Silent {
     }
 }
 
+/// Steps between estimates of the far coupling's error (in between, the last estimate
+/// is carried to the current distance by its power law).
+const FAR_CHECK_STEPS: u32 = 8;
+
+/// Smallest distance between the centroids of two membranes (a); infinite for one.
+fn centroid_distance(geoms: &[Geometry]) -> f64 {
+    let mut d = f64::INFINITY;
+    for (a, ga) in geoms.iter().enumerate() {
+        for gb in &geoms[a + 1..] {
+            d = d.min((ga.centroid - gb.centroid).norm());
+        }
+    }
+    d
+}
+
 /// Integrates a [`State`] in time.
 pub struct Simulation {
     pub state: State,
@@ -369,6 +396,13 @@ pub struct Simulation {
     preconditioner: Option<Preconditioner>,
     steps_since_preconditioner: u64,
     self_quadrature: Vec<Option<SelfQuadrature>>,
+    /// Each membrane's coarser mesh levels, for the far coupling (empty if a mesh lacks
+    /// them, or for one membrane).
+    hierarchies: Vec<Hierarchy>,
+    /// The far coupling's last estimated error relative to `max(Ca, 1)`, the distance
+    /// between the membranes' centroids (a) then, and the steps since: it decides the
+    /// coupling of the following steps. A cache: dropped by [`Simulation::reset_caches`].
+    far_error: Option<(f64, f64, u32)>,
     /// GMRES iterations of the first solve after the last preconditioner rebuild.
     iterations_after_rebuild: usize,
     /// Self-quadrature rebuilds so far (all membranes).
@@ -411,6 +445,15 @@ impl Simulation {
             .map(|v| Bending::new(params.bending, &v.mesh.topology))
             .collect();
         let n = state.vesicles.len();
+        let hierarchies: Option<Vec<Hierarchy>> = state
+            .vesicles
+            .iter()
+            .map(|v| Hierarchy::new(&v.mesh.topology, 2))
+            .collect();
+        let hierarchies = match hierarchies {
+            Some(h) if n > 1 => h,
+            _ => Vec::new(),
+        };
         Self {
             state,
             params,
@@ -418,6 +461,8 @@ impl Simulation {
             preconditioner: None,
             steps_since_preconditioner: 0,
             self_quadrature: vec![None; n],
+            hierarchies,
+            far_error: None,
             iterations_after_rebuild: 0,
             quadrature_rebuilds: 0,
             fresh_caches: true,
@@ -442,6 +487,7 @@ impl Simulation {
         self.preconditioner = None;
         self.steps_since_preconditioner = 0;
         self.self_quadrature.iter_mut().for_each(|q| *q = None);
+        self.far_error = None;
         self.iterations_after_rebuild = 0;
         self.fresh_caches = true;
         self.tension_change = None;
@@ -548,8 +594,25 @@ impl Simulation {
             }
         }
         let own: Vec<&SelfQuadrature> = self.self_quadrature.iter().flatten().collect();
-        let op = SingleLayer::with_self_quadrature(&surfaces, &own, &p.quadrature);
+        let mut op = SingleLayer::with_self_quadrature(&surfaces, &own, &p.quadrature);
         let near_pairs = op.near_pairs;
+        // the far coupling needs membranes apart: no near-singular pairs, no contact
+        let far_allowed = p.far_tolerance > 0.0
+            && !self.hierarchies.is_empty()
+            && near_pairs == 0
+            && contacts.is_empty();
+        let distance = centroid_distance(&geoms);
+        // the last estimate carried to this distance: the error falls off as r^-4.2 at
+        // 10–20 a and r^-5 at 3–4 a (src/stokes/far.rs), so scaling it by (r_then / r)^5
+        // errs on the safe side where the coupling is used
+        let far_error = self
+            .far_error
+            .filter(|_| far_allowed)
+            .map(|(e, then, _)| e * (then / distance).powi(5));
+        if far_error.is_some_and(|e| e <= p.far_tolerance) {
+            op.use_far_coupling(&self.hierarchies);
+        }
+        let far_coupling = op.far_coupling();
         let problem = TensionProblem {
             operator: &op,
             surfaces: &surfaces,
@@ -655,6 +718,20 @@ impl Simulation {
         }
         self.steps_since_preconditioner += 1;
         let u: Vec<Vec3> = u0.iter().zip(&correction).map(|(a, b)| a - b).collect();
+        // the far coupling's error, estimated every FAR_CHECK_STEPS steps on the forces
+        // this step ends with (the tension increment included), decides the coupling of
+        // the next ones
+        self.far_error = match self.far_error {
+            _ if !far_allowed => None,
+            Some((e, then, age)) if age + 1 < FAR_CHECK_STEPS => Some((e, then, age + 1)),
+            _ => {
+                let mut increment = vec![Vec3::zeros(); n];
+                problem.tension_force(&delta, &mut increment);
+                let applied: Vec<Vec3> = total.iter().zip(&increment).map(|(a, b)| a + b).collect();
+                op.far_coupling_error(&self.hierarchies, &applied)
+                    .map(|e| (e / p.capillary.max(1.0), distance, 0))
+            }
+        };
         timings.tension = t2.elapsed().as_secs_f64();
 
         let t3 = Instant::now();
@@ -827,6 +904,8 @@ impl Simulation {
             max_velocity,
             contact_pairs,
             near_pairs,
+            far_coupling,
+            far_error,
             separations,
             timings,
             fresh_caches: std::mem::replace(&mut self.fresh_caches, false),
@@ -1378,7 +1457,9 @@ pub fn min_gap(vesicles: &[Vesicle]) -> f64 {
 }
 
 /// A vertex of one vesicle inside another: `(vertex, vesicle, other vesicle, depth in a)`.
-/// Only vertices within two mean edge lengths of the other membrane are checked.
+/// Only vertices within two mean edge lengths of the other membrane are checked, and of
+/// those only the ones not clearly outside it by the closest triangle's normal (more than
+/// a quarter edge on its outer side) get the exact but O(N) winding-number test.
 pub fn overlap(vesicles: &[Vesicle]) -> Option<(usize, usize, usize, f64)> {
     for a in 0..vesicles.len() {
         for b in 0..vesicles.len() {
@@ -1386,10 +1467,17 @@ pub fn overlap(vesicles: &[Vesicle]) -> Option<(usize, usize, usize, f64)> {
                 continue;
             }
             let (tb, pb) = (&vesicles[b].mesh.topology, &vesicles[b].mesh.positions);
-            let reach = 2.0 * vesicles[b].geometry().mean_edge;
+            let h = vesicles[b].geometry().mean_edge;
+            let reach = 2.0 * h;
             for (i, p) in vesicles[a].mesh.positions.iter().enumerate() {
-                let close = pb.iter().any(|q| (p - q).norm() < reach);
-                if close && winding_number(tb, pb, *p) > 0.5 {
+                let Some((_, f, w)) = closest_point_on(pb, tb, *p, reach * reach) else {
+                    continue;
+                };
+                let c = tb.faces[f].map(|v| pb[v]);
+                let q = c[0] * w[0] + c[1] * w[1] + c[2] * w[2];
+                let outward = (c[1] - c[0]).cross(&(c[2] - c[0])).normalize();
+                let clearly_outside = (p - q).dot(&outward) > 0.25 * h;
+                if !clearly_outside && winding_number(tb, pb, *p) > 0.5 {
                     let depth = tb
                         .faces
                         .iter()

@@ -17,16 +17,18 @@
 //! surface: `S_h[n]_i` is the discrete operator applied to the normal field, which would
 //! vanish for exact quadrature. Velocities in κ/(η a²), η = 1.
 
+pub mod far;
 pub mod kernel;
 pub mod mixed;
 pub mod quadrature;
 
 use crate::geometry::{point_triangle_distance, Geometry};
 use crate::mesh::{Topology, Vec3};
+use far::Hierarchy;
 use kernel::{stokeslet_sum, Soa};
 use mixed::stokeslet_sum_mixed;
 use nalgebra::Matrix3;
-use quadrature::{duffy_rule, map_point, subdivided_rule, TrianglePoint};
+use quadrature::{duffy_rule, map_point, TrianglePoint};
 use rayon::prelude::*;
 use std::borrow::Cow;
 
@@ -57,7 +59,8 @@ pub struct QuadratureOptions {
     /// (beyond the target's own one-ring, which gets the Duffy rule) also get the
     /// subdivided rule: the point rule's O(h) error comes mostly from them.
     pub own_near_edges: f64,
-    /// Deepest subdivision of a near-singular triangle (4^level sub-triangles).
+    /// Most halvings of a near-singular triangle's adaptive subdivision (sub-triangles
+    /// down to 2^-level of its size where the target is closest).
     pub max_subdivision: u32,
     /// Subtract `(f_i·n_i) S_h[n]_i` (the `∫ G·n = 0` identity).
     pub subtract_normal: bool,
@@ -111,43 +114,42 @@ impl SelfQuadrature {
     /// Builds the self corrections of one membrane (about half a kernel sum of work).
     pub fn new(surf: &SurfaceRef, options: &QuadratureOptions) -> Self {
         let duffy = duffy_rule(options.duffy_order);
-        let rules: Vec<Vec<TrianglePoint>> =
-            (0..=options.max_subdivision).map(subdivided_rule).collect();
-        let reach = options.own_near_edges * surf.geometry.mean_edge;
         let blocks: Blocks = (0..surf.positions.len())
             .into_par_iter()
-            .map(|i| {
-                let mut b = singular_blocks(surf, i, &duffy);
-                if reach > 0.0 {
-                    merge_blocks(&mut b, own_near_blocks(surf, i, reach, &rules));
-                }
-                b
-            })
+            .map(|i| self_row(surf, i, &duffy, options))
             .collect();
-        let mut normal_residual = vec![Vec3::zeros(); surf.positions.len()];
-        if options.subtract_normal {
-            let na: Vec<Vec3> = surf
-                .geometry
-                .vertex_normals
-                .iter()
-                .zip(&surf.geometry.vertex_areas)
-                .map(|(n, a)| n * *a)
-                .collect();
-            let p = Soa::from_vec3(surf.positions);
-            let f = Soa::from_vec3(&na);
-            let mut u = Soa::zeros(na.len());
-            stokeslet_sum(&p, &p, &f, &mut u);
-            for (i, r) in normal_residual.iter_mut().enumerate() {
-                *r = u.get(i) + blocks[i].iter().map(|(j, b)| b * na[*j]).sum::<Vec3>();
-            }
-        }
         let c = surf.geometry.centroid;
-        Self {
+        let mut q = Self {
             blocks,
-            normal_residual,
+            normal_residual: Vec::new(),
             body_positions: surf.positions.iter().map(|p| p - c).collect(),
             mean_edge: surf.geometry.mean_edge,
+        };
+        q.normal_residual = q.normal_residual_of(surf, options);
+        q
+    }
+
+    /// `S_h[n A]` at every vertex with the current corrections (zero without the
+    /// subtraction): one self kernel sum.
+    fn normal_residual_of(&self, surf: &SurfaceRef, options: &QuadratureOptions) -> Vec<Vec3> {
+        let n = surf.positions.len();
+        if !options.subtract_normal {
+            return vec![Vec3::zeros(); n];
         }
+        let na: Vec<Vec3> = surf
+            .geometry
+            .vertex_normals
+            .iter()
+            .zip(&surf.geometry.vertex_areas)
+            .map(|(n, a)| n * *a)
+            .collect();
+        let p = Soa::from_vec3(surf.positions);
+        let f = Soa::from_vec3(&na);
+        let mut u = Soa::zeros(n);
+        stokeslet_sum(&p, &p, &f, &mut u);
+        (0..n)
+            .map(|i| u.get(i) + self.blocks[i].iter().map(|(j, b)| b * na[*j]).sum::<Vec3>())
+            .collect()
     }
 
     /// Largest displacement of a vertex relative to the centroid since this was built,
@@ -162,6 +164,25 @@ impl SelfQuadrature {
             .fold(0.0, f64::max);
         d.sqrt() / self.mean_edge
     }
+}
+
+/// The self corrections of target `i`: singular (Duffy) on its own triangles, plus the
+/// near-singular rule on its two-ring within `own_near_edges` mean edges.
+fn self_row(
+    surf: &SurfaceRef,
+    i: usize,
+    duffy: &[TrianglePoint],
+    options: &QuadratureOptions,
+) -> Vec<Block> {
+    let reach = options.own_near_edges * surf.geometry.mean_edge;
+    let mut b = singular_blocks(surf, i, duffy);
+    if reach > 0.0 {
+        merge_blocks(
+            &mut b,
+            own_near_blocks(surf, i, reach, options.max_subdivision),
+        );
+    }
+    b
 }
 
 /// Matrix-free single-layer operator over all membranes of a scene (global vertex
@@ -182,6 +203,11 @@ pub struct SingleLayer<'q> {
     precision: SumPrecision,
     /// Number of (target, source triangle) pairs given the near-singular rule.
     pub near_pairs: usize,
+    /// Each membrane's vertices, for the per-membrane sums of the far coupling.
+    surface_points: Vec<Vec<Vec3>>,
+    /// Set by [`SingleLayer::use_far_coupling`]: the membranes' coarser levels, through
+    /// which different membranes then interact.
+    far: Option<&'q [Hierarchy]>,
 }
 
 impl SingleLayer<'static> {
@@ -238,8 +264,7 @@ impl<'q> SingleLayer<'q> {
             assert_eq!(q.blocks.len(), surfaces[s].positions.len());
             normal_residual.extend(q.normal_residual.iter().copied());
         }
-        let rules: Vec<Vec<TrianglePoint>> =
-            (0..=options.max_subdivision).map(subdivided_rule).collect();
+        let depth = options.max_subdivision;
         let mut cross_blocks: Blocks = vec![Vec::new(); all_pos.len()];
         let mut near_pairs = 0;
         if options.near_field_edges > 0.0 && surfaces.len() > 1 {
@@ -253,7 +278,7 @@ impl<'q> SingleLayer<'q> {
                     let bounds = FaceBounds::new(other);
                     let results: Vec<(Vec<Block>, usize)> = (0..surf.positions.len())
                         .into_par_iter()
-                        .map(|i| near_blocks(surf.positions[i], other, &bounds, reach, &rules))
+                        .map(|i| near_blocks(surf.positions[i], other, &bounds, reach, depth))
                         .collect();
                     for (i, (list, count)) in results.into_iter().enumerate() {
                         near_pairs += count;
@@ -274,6 +299,8 @@ impl<'q> SingleLayer<'q> {
             subtract: options.subtract_normal,
             precision: options.precision,
             near_pairs,
+            surface_points: surfaces.iter().map(|s| s.positions.to_vec()).collect(),
+            far: None,
         }
     }
 
@@ -298,19 +325,94 @@ impl<'q> SingleLayer<'q> {
         &self.normal_residual
     }
 
-    /// Velocity `u = S_h F` at every vertex for global nodal forces `forces` (one full
-    /// kernel sum over all vertex pairs plus the sparse corrections).
-    pub fn apply(&self, forces: &[Vec3], out: &mut [Vec3]) {
-        assert_eq!(forces.len(), self.len());
-        let f = Soa::from_vec3(forces);
-        let mut u = Soa::zeros(self.len());
-        match self.precision {
-            SumPrecision::F64 => stokeslet_sum(&self.points, &self.points, &f, &mut u),
-            SumPrecision::Mixed => {
-                let groups: Vec<_> = (0..self.offsets.len() - 1).map(|s| self.range(s)).collect();
-                stokeslet_sum_mixed(&self.points, &self.points, &f, &groups, &mut u);
+    /// From now on, different membranes interact through the forces gathered onto their
+    /// next coarser levels ([`far`]: a quarter of the cross sums) instead of the vertex rule;
+    /// the self terms are unchanged. For membranes far apart only: there must be no
+    /// near-singular corrections between them (a broken invariant otherwise).
+    pub fn use_far_coupling(&mut self, hierarchies: &'q [Hierarchy]) {
+        assert_eq!(hierarchies.len(), self.offsets.len() - 1);
+        assert_eq!(self.near_pairs, 0, "far coupling with near-singular pairs");
+        assert!(hierarchies.iter().all(|h| h.depth() >= 1));
+        self.far = Some(hierarchies);
+    }
+
+    /// Whether [`SingleLayer::use_far_coupling`] is in effect.
+    pub fn far_coupling(&self) -> bool {
+        self.far.is_some()
+    }
+
+    /// Estimated largest velocity error (κ/(η a²)) of the far coupling for the nodal
+    /// forces `forces`, over all ordered pairs of membranes
+    /// ([`Hierarchy::coupling_error`]); `None` unless every membrane has two coarser levels.
+    pub fn far_coupling_error(&self, hierarchies: &[Hierarchy], forces: &[Vec3]) -> Option<f64> {
+        if hierarchies.len() != self.offsets.len() - 1 || hierarchies.iter().any(|h| h.depth() < 2)
+        {
+            return None;
+        }
+        let mut worst: f64 = 0.0;
+        for s in 0..hierarchies.len() {
+            for (t, ht) in hierarchies.iter().enumerate() {
+                if s != t {
+                    worst = worst.max(ht.coupling_error(
+                        &self.surface_points[t],
+                        &forces[self.range(t)],
+                        &self.surface_points[s],
+                    ));
+                }
             }
         }
+        Some(worst)
+    }
+
+    /// The point-rule part `Σ_{j≠i} G(x_i − x_j) F_j` at every vertex: one sum over all
+    /// pairs, or with the far coupling per-membrane sums plus the coarse cross terms.
+    fn point_sum(&self, forces: &[Vec3]) -> Vec<Vec3> {
+        let groups: Vec<_> = (0..self.offsets.len() - 1).map(|s| self.range(s)).collect();
+        let Some(hierarchies) = self.far else {
+            let f = Soa::from_vec3(forces);
+            let mut u = Soa::zeros(self.len());
+            match self.precision {
+                SumPrecision::F64 => stokeslet_sum(&self.points, &self.points, &f, &mut u),
+                SumPrecision::Mixed => {
+                    stokeslet_sum_mixed(&self.points, &self.points, &f, &groups, &mut u)
+                }
+            }
+            return u.to_vec3();
+        };
+        let mut out = Vec::with_capacity(self.len());
+        for (s, range) in groups.iter().enumerate() {
+            let p = Soa::from_vec3(&self.surface_points[s]);
+            let f = Soa::from_vec3(&forces[range.clone()]);
+            let mut u = Soa::zeros(range.len());
+            match self.precision {
+                SumPrecision::F64 => stokeslet_sum(&p, &p, &f, &mut u),
+                SumPrecision::Mixed => {
+                    stokeslet_sum_mixed(&p, &p, &f, std::slice::from_ref(&(0..range.len())), &mut u)
+                }
+            }
+            let mut u = u.to_vec3();
+            for (t, other) in groups.iter().enumerate() {
+                if t != s {
+                    let cross = hierarchies[t].coupling(
+                        &self.surface_points[t],
+                        &forces[other.clone()],
+                        &self.surface_points[s],
+                        1,
+                    );
+                    u.iter_mut().zip(&cross).for_each(|(a, b)| *a += b);
+                }
+            }
+            out.extend(u);
+        }
+        out
+    }
+
+    /// Velocity `u = S_h F` at every vertex for global nodal forces `forces` (one full
+    /// kernel sum over all vertex pairs, or the far coupling's cheaper sums, plus the
+    /// sparse corrections).
+    pub fn apply(&self, forces: &[Vec3], out: &mut [Vec3]) {
+        assert_eq!(forces.len(), self.len());
+        let u = self.point_sum(forces);
         for (s, q) in self.own.iter().enumerate() {
             let off = self.offsets[s];
             let range = self.range(s);
@@ -320,7 +422,7 @@ impl<'q> SingleLayer<'q> {
                 .enumerate()
                 .for_each(|(k, (o, own))| {
                     let i = off + k;
-                    let mut v = u.get(i);
+                    let mut v = u[i];
                     for (j, b) in own {
                         v += b * forces[off + j];
                     }
@@ -333,32 +435,22 @@ impl<'q> SingleLayer<'q> {
         self.subtract_normal(forces, out);
     }
 
-    /// Self block applied to forces supported on a few vertices `support` (local index,
-    /// force), for every target of surface `s`: cost O(N · |support|).
-    pub fn apply_own_sparse(&self, s: usize, support: &[(usize, Vec3)], out: &mut [Vec3]) {
-        let off = self.offsets[s];
-        let n = self.offsets[s + 1] - off;
-        assert_eq!(out.len(), n);
-        let mut dense = vec![Vec3::zeros(); n];
-        for &(j, f) in support {
-            dense[j] += f;
+    /// Column access to surface `s`'s self block, for assembling matrices from it column
+    /// by column (see [`SelfColumns`]).
+    pub fn self_columns(&self, s: usize) -> SelfColumns<'_> {
+        let n = self.offsets[s + 1] - self.offsets[s];
+        let mut by_source: Blocks = vec![Vec::new(); n];
+        for (i, row) in self.own[s].blocks.iter().enumerate() {
+            for (j, b) in row {
+                by_source[*j].push((i, *b));
+            }
         }
-        for (i, o) in out.iter_mut().enumerate() {
-            let xi = self.points.get(off + i);
-            let mut v = Vec3::zeros();
-            for &(j, f) in support {
-                if j != i {
-                    v += stokeslet(xi - self.points.get(off + j)) * f;
-                }
-            }
-            for (j, b) in &self.own[s].blocks[i] {
-                v += b * dense[*j];
-            }
-            if self.subtract {
-                let g = off + i;
-                v -= self.normal_residual[g] * (dense[i].dot(&self.normals[g]) / self.areas[g]);
-            }
-            *o = v;
+        let off = self.offsets[s];
+        SelfColumns {
+            positions: (off..off + n).map(|i| self.points.get(i)).collect(),
+            op: self,
+            s,
+            by_source,
         }
     }
 
@@ -438,6 +530,49 @@ impl LocalSingleLayer {
     }
 }
 
+/// One membrane's self block of [`SingleLayer`] applied to forces supported on a few
+/// vertices: the sparse corrections are stored by source vertex, so a product costs
+/// O(N · |support|) rather than O(N · corrections per target). Built by
+/// [`SingleLayer::self_columns`].
+pub struct SelfColumns<'a> {
+    op: &'a SingleLayer<'a>,
+    s: usize,
+    positions: Vec<Vec3>,
+    /// `by_source[j]`: every `(target i, B_ij)` of the self corrections (local indices).
+    by_source: Blocks,
+}
+
+impl SelfColumns<'_> {
+    /// `out = S_ss F` for forces `F` nonzero only on the distinct vertices of `support`
+    /// (local index, force; κ/a), at every vertex of the membrane (κ/(η a²)).
+    pub fn apply_sparse(&self, support: &[(usize, Vec3)], out: &mut [Vec3]) {
+        assert_eq!(out.len(), self.positions.len());
+        for (o, xi) in out.iter_mut().zip(&self.positions) {
+            let mut v = Vec3::zeros();
+            for &(j, f) in support {
+                let r = xi - self.positions[j];
+                let r2 = r.norm_squared();
+                if r2 > 0.0 {
+                    let inv = 1.0 / r2.sqrt();
+                    v += (f + r * (r.dot(&f) * inv * inv)) * inv;
+                }
+            }
+            *o = v * kernel::PREFACTOR;
+        }
+        let off = self.op.offsets[self.s];
+        for &(j, f) in support {
+            for (i, b) in &self.by_source[j] {
+                out[*i] += b * f;
+            }
+            if self.op.subtract {
+                let g = off + j;
+                out[j] -=
+                    self.op.normal_residual[g] * (f.dot(&self.op.normals[g]) / self.op.areas[g]);
+            }
+        }
+    }
+}
+
 /// Corrections for target `i` from its own triangles: Duffy rule on the linear density
 /// minus what the point rule assigns to those triangles. Keys are local vertex indices.
 fn singular_blocks(
@@ -498,7 +633,7 @@ fn near_blocks(
     other: &SurfaceRef,
     bounds: &FaceBounds,
     reach: f64,
-    rules: &[Vec<TrianglePoint>],
+    depth: u32,
 ) -> (Vec<(usize, Matrix3<f64>)>, usize) {
     let mut out: Vec<(usize, Matrix3<f64>)> = Vec::new();
     if (x - bounds.centre).norm() > bounds.radius + reach {
@@ -510,7 +645,7 @@ fn near_blocks(
         if (x - c).norm_squared() > lim * lim {
             continue;
         }
-        if face_block(x, other, f, reach, rules, &mut out) {
+        if face_block(x, other, f, reach, depth, &mut out) {
             count += 1;
         }
     }
@@ -558,7 +693,7 @@ fn own_near_blocks(
     surf: &SurfaceRef,
     i: usize,
     reach: f64,
-    rules: &[Vec<TrianglePoint>],
+    depth: u32,
 ) -> Vec<(usize, Matrix3<f64>)> {
     let topo = surf.topology;
     let mut faces: Vec<usize> = topo
@@ -571,19 +706,21 @@ fn own_near_blocks(
     faces.dedup();
     let mut out = Vec::new();
     for f in faces {
-        face_block(surf.positions[i], surf, f, reach, rules, &mut out);
+        face_block(surf.positions[i], surf, f, reach, depth, &mut out);
     }
     out
 }
 
-/// Adds to `out` the subdivided-rule correction of triangle `f` of `surf` for a target at
-/// `x`, if the triangle is within `reach`; returns whether it was.
+/// Adds to `out` the near-singular correction of triangle `f` of `surf` for a target at
+/// `x`, if the triangle is within `reach`; returns whether it was. The triangle is
+/// integrated by [`adaptive_face`] (at most `depth` halvings), the point rule's share of
+/// it subtracted.
 fn face_block(
     x: Vec3,
     surf: &SurfaceRef,
     f: usize,
     reach: f64,
-    rules: &[Vec<TrianglePoint>],
+    depth: u32,
     out: &mut Vec<(usize, Matrix3<f64>)>,
 ) -> bool {
     let face = surf.topology.faces[f];
@@ -600,24 +737,69 @@ fn face_block(
     if d > reach {
         return false;
     }
-    // sub-triangles of size ≲ d/2: level = ceil(log2(2·size/d))
-    let ratio = 2.0 * size / d.max(1e-12);
-    let level = (ratio.log2().ceil().max(0.0) as usize).min(rules.len() - 1);
     let af = surf.geometry.face_areas[f];
     let mut w = [Matrix3::zeros(); 3];
-    for p in &rules[level] {
-        let k = stokeslet(x - map_point(p, &c)) * (af * p.weight);
-        for v in 0..3 {
-            w[v] += k * p.bary[v];
-        }
-    }
+    let corners = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    adaptive_face(x, &c, corners, 1.0, depth, &mut w);
     let mut blocks = Vec::with_capacity(3);
     for v in 0..3 {
         blocks.push((
             face[v],
-            (w[v] - stokeslet(x - c[v]) * (af / 3.0)) / surf.geometry.vertex_areas[face[v]],
+            (w[v] * af - stokeslet(x - c[v]) * (af / 3.0)) / surf.geometry.vertex_areas[face[v]],
         ));
     }
     merge_blocks(out, blocks);
     true
+}
+
+/// `w_v += ∫_T G(x − y) φ_v(y) dA / A_face` over the sub-triangle `T` of the face with
+/// corners `c`, given by the barycentric coordinates of its corners (`fraction` of the
+/// face's area; `φ_v` the face's linear hat functions). A sub-triangle is split in four
+/// until its distance from `x` is at least twice its size (centroid to farthest corner) or `depth` halvings are used up, and is then integrated by the degree-2
+/// three-point rule: the refinement concentrates where the target is, O(log(size/d))
+/// levels of a few sub-triangles each instead of a uniform `4^level` grid.
+fn adaptive_face(
+    x: Vec3,
+    c: &[Vec3; 3],
+    corners: [[f64; 3]; 3],
+    fraction: f64,
+    depth: u32,
+    w: &mut [Matrix3<f64>; 3],
+) {
+    let point = |b: &[f64; 3]| c[0] * b[0] + c[1] * b[1] + c[2] * b[2];
+    let p = corners.map(|b| point(&b));
+    let m = (p[0] + p[1] + p[2]) / 3.0;
+    let size = (p[0] - m)
+        .norm()
+        .max((p[1] - m).norm())
+        .max((p[2] - m).norm());
+    // |x − m| ± size bracket the distance: the exact one only when they straddle 2·size
+    let centre_distance = (x - m).norm();
+    let far = centre_distance - size >= 2.0 * size
+        || (centre_distance >= 2.0 * size
+            && point_triangle_distance(x, p[0], p[1], p[2]) >= 2.0 * size);
+    if depth == 0 || far {
+        let mix = |a: f64, b: f64, e: f64| -> [f64; 3] {
+            [0, 1, 2].map(|k| a * corners[0][k] + b * corners[1][k] + e * corners[2][k])
+        };
+        let (hi, lo) = (2.0 / 3.0, 1.0 / 6.0);
+        for bary in [mix(hi, lo, lo), mix(lo, hi, lo), mix(lo, lo, hi)] {
+            let k = stokeslet(x - point(&bary)) * (fraction / 3.0);
+            for v in 0..3 {
+                w[v] += k * bary[v];
+            }
+        }
+        return;
+    }
+    let mid = |a: usize, b: usize| [0, 1, 2].map(|k| 0.5 * (corners[a][k] + corners[b][k]));
+    let (m01, m12, m20) = (mid(0, 1), mid(1, 2), mid(2, 0));
+    let quarter = 0.25 * fraction;
+    for sub in [
+        [corners[0], m01, m20],
+        [m01, corners[1], m12],
+        [m20, m12, corners[2]],
+        [m01, m12, m20],
+    ] {
+        adaptive_face(x, c, sub, quarter, depth - 1, w);
+    }
 }
