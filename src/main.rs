@@ -17,10 +17,11 @@ use vesipair::run::{
     check_no_overlap, initial_vesicle, place_pair, run_pair, step_params, PairStart, PairSummary,
     RunError,
 };
-use vesipair::scene::Scene;
+use vesipair::scene::{KernelPrecisionName, Scene};
 use vesipair::sim::relax::RelaxOutcome;
 use vesipair::sim::{Observer, ObserverError, Simulation, State, StepReport, StepTimings};
 use vesipair::stokes::kernel::{stokeslet_sum, Soa};
+use vesipair::stokes::mixed::stokeslet_sum_mixed;
 
 /// Boundary-integral simulation of two lipid vesicles in shear flow (Gires et al. 2014).
 ///
@@ -109,7 +110,8 @@ enum Command {
     Bench {
         #[command(flatten)]
         scene: SceneArgs,
-        /// Steps to time (after 3 warm-up steps).
+        /// Steps to time (after 3 warm-up steps); 0 = the whole pair stage, until
+        /// R12.x ≥ pair.x_end (the default run's steps: about 1300 at the defaults).
         #[arg(long, default_value_t = 30)]
         steps: u64,
         /// Write the figures as JSON.
@@ -646,15 +648,23 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
     }
     let mut t = StepTimings::default();
     let mut iterations = 0;
+    let whole_stage = steps == 0;
+    let mut taken = 0;
     let start = Instant::now();
-    for _ in 0..steps {
+    while if whole_stage {
+        sim.state.r12().x < scene.pair.x_end
+    } else {
+        taken < steps
+    } {
         let r = sim.step()?;
         t.stokes += r.timings.stokes;
         t.tension += r.timings.tension;
         t.forces += r.timings.forces;
         t.other += r.timings.other;
         iterations += r.tension_iterations;
+        taken += 1;
     }
+    let steps = taken.max(1);
     let wall = start.elapsed().as_secs_f64() / steps as f64;
     // kernel throughput: one full sum over all point pairs
     let pts: Vec<Vec3> = sim
@@ -671,14 +681,35 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
     for _ in 0..reps {
         stokeslet_sum(&p, &p, &f, &mut u);
     }
-    let sum_s = k0.elapsed().as_secs_f64() / reps as f64;
+    let sum_f64 = k0.elapsed().as_secs_f64() / reps as f64;
+    let groups: Vec<std::ops::Range<usize>> = {
+        let mut start = 0;
+        sim.state
+            .vesicles
+            .iter()
+            .map(|v| {
+                start += v.mesh.n_vertices();
+                start - v.mesh.n_vertices()..start
+            })
+            .collect()
+    };
+    let k1 = Instant::now();
+    for _ in 0..reps {
+        stokeslet_sum_mixed(&p, &p, &f, &groups, &mut u);
+    }
+    let sum_mixed = k1.elapsed().as_secs_f64() / reps as f64;
+    // the floor: one point sum in the arithmetic the steps use
+    let (sum_s, precision) = match scene.solver.kernel_precision {
+        KernelPrecisionName::Mixed => (sum_mixed, "mixed"),
+        KernelPrecisionName::F64 => (sum_f64, "f64"),
+    };
     let per = |x: f64| 1e3 * x / steps as f64;
     println!(
         "vesipair bench: {n} vertices (2 × {}), {threads} threads, {steps} steps",
         n / 2
     );
     println!(
-        "  step total      {:8.2} ms  ({:.1} kernel sums)",
+        "  step total      {:8.2} ms  ({:.1} full {precision} point sums)",
         1e3 * wall,
         wall / sum_s
     );
@@ -700,9 +731,11 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
         per(t.other)
     );
     println!(
-        "  kernel: one full Stokeslet sum {:.3} ms = {:.3e} interactions/s",
-        sum_s * 1e3,
-        (n * n) as f64 / sum_s
+        "  kernel: one full Stokeslet sum {:.3} ms in f64 ({:.3e} interactions/s), {:.3} ms mixed ({:.3e}/s)",
+        sum_f64 * 1e3,
+        (n * n) as f64 / sum_f64,
+        sum_mixed * 1e3,
+        (n * n) as f64 / sum_mixed
     );
     let rec = bench_recording(&scene, &mut sim, steps)?;
     println!(
@@ -745,11 +778,13 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
     }
     if let Some(path) = json {
         let v = serde_json::json!({
-            "vertices": n, "threads": threads, "steps": steps,
+            "vertices": n, "threads": threads, "steps": steps, "whole_pair_stage": whole_stage,
             "step_ms": 1e3 * wall, "stokes_ms": per(t.stokes), "tension_ms": per(t.tension),
             "forces_ms": per(t.forces), "rest_ms": per(t.other),
             "tension_iterations_mean": iterations as f64 / steps as f64,
-            "kernel_sum_ms": sum_s * 1e3, "kernel_interactions_per_s": (n * n) as f64 / sum_s,
+            "kernel_sum_ms": sum_s * 1e3, "kernel_precision": precision,
+            "kernel_interactions_per_s": (n * n) as f64 / sum_s,
+            "kernel_sum_f64_ms": sum_f64 * 1e3, "kernel_sum_mixed_ms": sum_mixed * 1e3,
             "recording": {
                 "plain_step_ms": rec.plain_ms, "recorded_step_ms": rec.recorded_ms,
                 "overhead_percent": rec.overhead_percent,
@@ -932,9 +967,7 @@ fn main() -> Result<()> {
             cmd_resume(log, summary.as_deref(), *quiet)?
         }
         Command::Inspect { log, json } => cmd_inspect(log, json.as_deref())?,
-        Command::Bench { scene, steps, json } => {
-            cmd_bench(scene, (*steps).max(1), json.as_deref())?
-        }
+        Command::Bench { scene, steps, json } => cmd_bench(scene, *steps, json.as_deref())?,
         Command::Scene { scene } => print!("{}", load_scene(scene)?.to_toml_string()),
         Command::Sweep(args) => cmd_sweep(args)?,
     }
