@@ -9,7 +9,7 @@
 //! The reference case is the default scene (ν = 0.95, Ca = 50, R12 from (−10, 0.5, 0) a
 //! to x = 10 a). Each configuration is relaxed (through the cache, not timed) and its pair
 //! stage run without recording; the wall time is that stage's. The reference Δy is the
-//! configuration labelled `reference` (level 3, AB2, dt = 5e-5): the most accurate
+//! configuration labelled `reference` (level 3, AB2, dt = 5e-5, f64 sums): the most accurate
 //! level-3 run affordable here. Its distance
 //! from the Richardson extrapolation of Euler at dt = 1e-4 and 5e-5 is printed as a
 //! check. Level-3 errors are time-discretisation and precision errors only: the level-3
@@ -34,55 +34,75 @@ const CONFIGS: &[Config] = &[
     Config {
         label: "reference",
         group: "reference",
-        sets: &["time.integrator=ab2", "time.dt=5e-5"],
+        sets: &[
+            "time.integrator=ab2",
+            "time.dt=5e-5",
+            "solver.kernel_precision=f64",
+        ],
     },
     Config {
-        label: "euler_dt5e-5",
-        group: "euler",
-        sets: &["time.integrator=euler", "time.dt=5e-5"],
+        label: "euler_dt5e-5_f64",
+        group: "euler, f64",
+        sets: &[
+            "time.integrator=euler",
+            "time.dt=5e-5",
+            "solver.kernel_precision=f64",
+        ],
     },
     Config {
-        label: "euler_dt1e-4",
-        group: "euler",
-        sets: &["time.integrator=euler", "time.dt=1e-4"],
+        label: "euler_dt1e-4_f64",
+        group: "euler, f64",
+        sets: &[
+            "time.integrator=euler",
+            "time.dt=1e-4",
+            "solver.kernel_precision=f64",
+        ],
     },
     Config {
-        label: "euler_dt2e-4",
-        group: "euler",
-        sets: &["time.integrator=euler", "time.dt=2e-4"],
+        label: "euler_dt2e-4_f64",
+        group: "euler, f64",
+        sets: &[
+            "time.integrator=euler",
+            "time.dt=2e-4",
+            "solver.kernel_precision=f64",
+        ],
     },
     Config {
-        label: "ab2_dt1e-4",
-        group: "ab2",
-        sets: &["time.integrator=ab2", "time.dt=1e-4"],
+        label: "ab2_dt1e-4_f64",
+        group: "ab2, f64",
+        sets: &[
+            "time.integrator=ab2",
+            "time.dt=1e-4",
+            "solver.kernel_precision=f64",
+        ],
+    },
+    Config {
+        label: "ab2_dt2e-4_f64",
+        group: "ab2, f64",
+        sets: &[
+            "time.integrator=ab2",
+            "time.dt=2e-4",
+            "solver.kernel_precision=f64",
+        ],
+    },
+    Config {
+        label: "ab2_dt4e-4_f64",
+        group: "ab2, f64",
+        sets: &[
+            "time.integrator=ab2",
+            "time.dt=4e-4",
+            "solver.kernel_precision=f64",
+        ],
     },
     Config {
         label: "ab2_dt2e-4",
-        group: "ab2",
+        group: "ab2, mixed precision (the default)",
         sets: &["time.integrator=ab2", "time.dt=2e-4"],
     },
     Config {
         label: "ab2_dt4e-4",
-        group: "ab2",
+        group: "ab2, mixed precision (the default)",
         sets: &["time.integrator=ab2", "time.dt=4e-4"],
-    },
-    Config {
-        label: "ab2_dt4e-4_mixed",
-        group: "ab2 + mixed precision",
-        sets: &[
-            "time.integrator=ab2",
-            "time.dt=4e-4",
-            "solver.kernel_precision=mixed",
-        ],
-    },
-    Config {
-        label: "ab2_dt2e-4_mixed",
-        group: "ab2 + mixed precision",
-        sets: &[
-            "time.integrator=ab2",
-            "time.dt=2e-4",
-            "solver.kernel_precision=mixed",
-        ],
     },
     Config {
         label: "ab2_dt4e-4_cotangent",
@@ -91,6 +111,16 @@ const CONFIGS: &[Config] = &[
             "time.integrator=ab2",
             "time.dt=4e-4",
             "solver.bending_scheme=cotangent",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt2.6e-3_c8e-4_f64",
+        group: "sbdf2, f64",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.contact_dt=8e-4",
+            "solver.kernel_precision=f64",
         ],
     },
     Config {
@@ -127,26 +157,6 @@ const CONFIGS: &[Config] = &[
             "time.integrator=sbdf2",
             "time.dt=5e-3",
             "time.contact_dt=8e-4",
-        ],
-    },
-    Config {
-        label: "sbdf2_dt2.6e-3_c1e-3_mixed",
-        group: "sbdf2 + mixed precision",
-        sets: &[
-            "time.integrator=sbdf2",
-            "time.dt=2.6e-3",
-            "time.contact_dt=1e-3",
-            "solver.kernel_precision=mixed",
-        ],
-    },
-    Config {
-        label: "sbdf2_dt2.6e-3_c8e-4_mixed",
-        group: "sbdf2 + mixed precision",
-        sets: &[
-            "time.integrator=sbdf2",
-            "time.dt=2.6e-3",
-            "time.contact_dt=8e-4",
-            "solver.kernel_precision=mixed",
         ],
     },
     Config {
@@ -284,7 +294,7 @@ fn main() -> Result<()> {
         .context("no reference result")?
         .delta_y;
     let dy = |label: &str| results.iter().find(|r| r.label == label).map(|r| r.delta_y);
-    if let (Some(a), Some(b)) = (dy("euler_dt1e-4"), dy("euler_dt5e-5")) {
+    if let (Some(a), Some(b)) = (dy("euler_dt1e-4_f64"), dy("euler_dt5e-5_f64")) {
         let richardson = 2.0 * b - a;
         println!(
             "reference Δy = {reference:.6} a; Richardson extrapolation of Euler (1e-4, 5e-5): {richardson:.6} a ({:+.3} %)",
@@ -314,7 +324,7 @@ fn main() -> Result<()> {
         (r.seconds.log10(), e.log10())
     };
     let colors = [
-        "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf",
+        "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf", "#e377c2", "#7f7f7f",
     ];
     let mut groups: Vec<&str> = Vec::new();
     for r in results.iter().filter(|r| r.label != "reference") {
