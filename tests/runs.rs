@@ -203,7 +203,7 @@ fn a_single_vesicle_computes_no_pair_terms() {
     for _ in 0..3 {
         let r = sim.step().expect("stable");
         assert_eq!((r.near_pairs, r.contact_pairs, r.separations), (0, 0, 0));
-        assert!(r.min_gap.is_infinite());
+        assert!(r.min_gap.is_infinite() && !r.far_coupling && r.far_error.is_none());
     }
     let mut pair = pair_sim(&coarse_scene(&["pair.x0=-1", "pair.y0=1.8"]));
     let r = pair.step().expect("stable");
@@ -217,9 +217,8 @@ fn a_single_vesicle_computes_no_pair_terms() {
 /// The far coupling switches itself on from its error budget, not a distance (level 2,
 /// budget 1e-4: its estimated error is 2e-5 of Ca at 10 a, 1e-3 at 3 a): a pair 10 a
 /// apart uses it after the first error estimate and moves as with full coupling to
-/// within a small fraction of its displacement; a pair 3 a apart never does; with
-/// `solver.far_tolerance = 0` it is never used; and a one-vesicle simulation computes
-/// no pair terms at all.
+/// within what the budget allows; a pair 3 a apart never does; with
+/// `solver.far_tolerance = 0` it is never used.
 #[test]
 fn the_far_coupling_is_chosen_by_its_error_budget() {
     let steps = 24;
@@ -254,17 +253,4 @@ fn the_far_coupling_is_chosen_by_its_error_budget() {
         difference > 0.0 && difference < bound,
         "{difference:.3e} against {bound:.3e}"
     );
-
-    let v = initial_vesicle(&scene, 0).expect("mesh");
-    let state = vesipair::sim::State {
-        vesicles: vec![v],
-        time: 0.0,
-        step: 0,
-    };
-    let mut sim = Simulation::new(state, step_params(&scene));
-    for _ in 0..3 {
-        let r = sim.step().expect("stable");
-        assert!(!r.far_coupling && r.far_error.is_none() && r.near_pairs == 0);
-        assert!(r.contact_pairs == 0 && r.min_gap.is_infinite());
-    }
 }
