@@ -103,8 +103,9 @@ pub struct StepParams {
     pub contact_dt: f64,
     /// Error budget of the far coupling between membranes (see
     /// [`crate::stokes::SingleLayer::use_far_coupling`]): used for a step when the last
-    /// step's estimate of its largest velocity error was below `far_tolerance · max(Ca, 1)`;
-    /// 0 disables it.
+    /// estimate of its largest velocity error (renewed every `FAR_CHECK_STEPS` steps,
+    /// carried to the current distance in between) is at most `far_tolerance · max(Ca, 1)`
+    /// (κ/(η a²)); 0 disables it.
     pub far_tolerance: f64,
     /// A membrane's self quadrature (singular corrections, `S_h[n]`) is reused until a
     /// vertex has moved this many mean edge lengths relative to its centroid.

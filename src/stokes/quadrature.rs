@@ -57,40 +57,6 @@ pub fn duffy_rule(n: usize) -> Vec<TrianglePoint> {
     pts
 }
 
-/// Degree-2 three-point rule on each of the `4^level` congruent sub-triangles of a
-/// uniform subdivision.
-pub fn subdivided_rule(level: u32) -> Vec<TrianglePoint> {
-    let n = 1usize << level;
-    let h = 1.0 / n as f64;
-    let sub_weight = 1.0 / (n * n) as f64;
-    let base = [
-        [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
-        [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
-        [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
-    ];
-    let mut pts = Vec::with_capacity(3 * n * n);
-    let mut push = |corners: [[f64; 2]; 3]| {
-        for b in &base {
-            let s = b[0] * corners[0][0] + b[1] * corners[1][0] + b[2] * corners[2][0];
-            let t = b[0] * corners[0][1] + b[1] * corners[1][1] + b[2] * corners[2][1];
-            pts.push(TrianglePoint {
-                bary: [1.0 - s - t, s, t],
-                weight: sub_weight / 3.0,
-            });
-        }
-    };
-    for i in 0..n {
-        for j in 0..n - i {
-            let (s, t) = (i as f64 * h, j as f64 * h);
-            push([[s, t], [s + h, t], [s, t + h]]);
-            if i + j + 1 < n {
-                push([[s + h, t], [s + h, t + h], [s, t + h]]);
-            }
-        }
-    }
-    pts
-}
-
 /// Maps a barycentric point onto the triangle with corners `x`.
 pub fn map_point(p: &TrianglePoint, x: &[Vec3; 3]) -> Vec3 {
     x[0] * p.bary[0] + x[1] * p.bary[1] + x[2] * p.bary[2]
@@ -115,7 +81,7 @@ mod tests {
     #[test]
     fn triangle_rules_integrate_quadratics() {
         // ∫ over the unit right triangle of s·t = 1/24 (area 1/2, so mean 1/12)
-        for rule in [duffy_rule(4), subdivided_rule(0), subdivided_rule(3)] {
+        for rule in [duffy_rule(4), duffy_rule(6)] {
             let sum_w: f64 = rule.iter().map(|p| p.weight).sum();
             let mean_st: f64 = rule.iter().map(|p| p.weight * p.bary[1] * p.bary[2]).sum();
             assert!((sum_w - 1.0).abs() < 1e-14);
