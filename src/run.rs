@@ -27,6 +27,8 @@ pub fn step_params(scene: &Scene) -> StepParams {
         },
         quadrature: QuadratureOptions {
             near_field_edges: s.near_field_edges,
+            subdivision_ratio: s.near_subdivision_ratio,
+            max_subdivision: s.near_subdivision_depth,
             precision: match s.kernel_precision {
                 KernelPrecisionName::F64 => SumPrecision::F64,
                 KernelPrecisionName::Mixed => SumPrecision::Mixed,

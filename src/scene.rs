@@ -312,6 +312,14 @@ pub struct Solver {
     pub mesh_regularization: f64,
     /// Near-singular quadrature within this many mean edge lengths of the other membrane, ≥ 0.
     pub near_field_edges: f64,
+    /// The near-singular quadrature splits a source triangle until each piece is this many
+    /// times its size (centroid to farthest corner) away from the target, in [1, 16]: its
+    /// error falls with it at an observed order of 2 to 5, its cost grows (more pieces).
+    pub near_subdivision_ratio: f64,
+    /// Most halvings of a triangle by that subdivision, 0..=12: pieces down to
+    /// `2^-depth` of an edge, so the rule is resolved for gaps down to about
+    /// `ratio · 2^-depth` mean edges.
+    pub near_subdivision_depth: u32,
     /// Error budget of the cheaper coupling between distant membranes (their coarser mesh
     /// levels): it is used while its estimated largest error in the velocity one membrane
     /// induces on the other stays below this fraction of `max(Ca, 1)` (the imposed flow's
@@ -343,6 +351,8 @@ impl Default for Solver {
             area_relaxation_time: 0.05,
             mesh_regularization: 0.0,
             near_field_edges: 3.0,
+            near_subdivision_ratio: 2.0,
+            near_subdivision_depth: 5,
             far_tolerance: 1e-5,
             contact_range: 1.0,
             contact_strength: 50.0,
@@ -639,6 +649,18 @@ impl Scene {
         finite("solver.near_field_edges", s.near_field_edges, ">= 0", |v| {
             v >= 0.0
         })?;
+        finite(
+            "solver.near_subdivision_ratio",
+            s.near_subdivision_ratio,
+            "[1, 16]",
+            |v| (1.0..=16.0).contains(&v),
+        )?;
+        int(
+            "solver.near_subdivision_depth",
+            s.near_subdivision_depth.into(),
+            "0..=12",
+            |v| v <= 12,
+        )?;
         finite("solver.contact_range", s.contact_range, ">= 0", |v| {
             v >= 0.0
         })?;
@@ -762,6 +784,18 @@ impl Scene {
                 "solver.implicit_tolerance={:016x}\nsolver.implicit_max_iterations={}",
                 s.implicit_tolerance.to_bits(),
                 s.implicit_max_iterations
+            );
+        }
+        let quadrature_default = Solver::default();
+        if s.near_subdivision_ratio != quadrature_default.near_subdivision_ratio
+            || s.near_subdivision_depth != quadrature_default.near_subdivision_depth
+        {
+            // only written when not the defaults, so that existing cache keys stay valid
+            let _ = writeln!(
+                out,
+                "solver.near_subdivision_ratio={:016x}\nsolver.near_subdivision_depth={}",
+                s.near_subdivision_ratio.to_bits(),
+                s.near_subdivision_depth
             );
         }
         if s.kernel_precision != KernelPrecisionName::F64 {
@@ -1192,6 +1226,16 @@ mod tests {
         );
         assert_invalid(&["solver.far_tolerance=1"], "solver.far_tolerance", "1");
         assert_invalid(
+            &["solver.near_subdivision_ratio=0.5"],
+            "solver.near_subdivision_ratio",
+            "0.5",
+        );
+        assert_invalid(
+            &["solver.near_subdivision_depth=13"],
+            "solver.near_subdivision_depth",
+            "13",
+        );
+        assert_invalid(
             &["solver.tension_max_iterations=0"],
             "solver.tension_max_iterations",
             "0",
@@ -1330,6 +1374,17 @@ mod tests {
         assert_ne!(with(&["flow.capillary=10"]).relax_key(0), key);
         assert_ne!(with(&["solver.bending_scheme=cotangent"]).relax_key(0), key);
         assert_ne!(with(&["solver.kernel_precision=f64"]).relax_key(0), key);
+        assert_ne!(with(&["solver.near_subdivision_ratio=4"]).relax_key(0), key);
+        assert_ne!(with(&["solver.near_subdivision_depth=8"]).relax_key(0), key);
+        // the defaults written out keep the key
+        assert_eq!(
+            with(&[
+                "solver.near_subdivision_ratio=2",
+                "solver.near_subdivision_depth=5"
+            ])
+            .relax_key(0),
+            key
+        );
         assert_ne!(with(&["time.integrator=euler"]).relax_key(0), key);
         let semi = with(&["time.integrator=sbdf2"]).relax_key(0);
         assert_ne!(semi, key);

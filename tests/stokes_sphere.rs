@@ -252,6 +252,92 @@ fn near_singular_rule_recovers_flow_of_nearby_sphere() {
     }
 }
 
+/// The adaptive near-singular rule against its own refinement, between level-3 spheres
+/// at gaps of a tenth and 0.3 % of a mean edge h: the error falls as the subdivision
+/// ratio (a piece's distance over its size) grows, and a depth limit shows where the
+/// rule stops converging (pieces cannot shrink below `2^-depth` of an edge). Reference:
+/// ratio 16, depth 12. The full study is `examples/near_contact_quadrature.rs`.
+#[test]
+fn the_near_singular_rule_converges_with_its_subdivision_ratio() {
+    let (m, g) = sphere(3);
+    let n = m.n_vertices();
+    let h = g.mean_edge;
+    let traction = Vec3::new(0.2, 1.0, -0.4);
+    let velocity = |gap: f64, ratio: f64, depth: u32| {
+        let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
+        let pos_b: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
+        let g_b = vesipair::geometry::Geometry::new(&m.topology, &pos_b);
+        let surfaces = [
+            SurfaceRef {
+                topology: &m.topology,
+                positions: &m.positions,
+                geometry: &g,
+            },
+            SurfaceRef {
+                topology: &m.topology,
+                positions: &pos_b,
+                geometry: &g_b,
+            },
+        ];
+        let op = SingleLayer::new(
+            &surfaces,
+            &QuadratureOptions {
+                subdivision_ratio: ratio,
+                max_subdivision: depth,
+                ..Default::default()
+            },
+        );
+        let mut forces = vec![Vec3::zeros(); 2 * n];
+        for j in 0..n {
+            let cos_theta = m.positions[j].x;
+            forces[n + j] =
+                (traction + g_b.vertex_normals[j] * (3.0 * cos_theta)) * g_b.vertex_areas[j];
+        }
+        let mut u = vec![Vec3::zeros(); 2 * n];
+        op.apply(&forces, &mut u);
+        u.truncate(n);
+        u
+    };
+    let error = |u: &[Vec3], reference: &[Vec3]| {
+        let diff: Vec<Vec3> = u.iter().zip(reference).map(|(a, b)| a - b).collect();
+        max_norm(&diff) / max_norm(reference)
+    };
+    for gap_edges in [0.1, 0.003] {
+        let gap = gap_edges * h;
+        let reference = velocity(gap, 16.0, 12);
+        let by_ratio: Vec<f64> = [1.0, 2.0, 4.0]
+            .iter()
+            .map(|&r| error(&velocity(gap, r, 12), &reference))
+            .collect();
+        let order: Vec<f64> = orders(&by_ratio);
+        println!(
+            "spheres {gap_edges} h apart: near-singular error at ratio 1, 2, 4 (depth 12): {:.2e} {:.2e} {:.2e}; observed order in the ratio {:.2} {:.2}",
+            by_ratio[0], by_ratio[1], by_ratio[2], order[0], order[1]
+        );
+        assert!(
+            by_ratio[0] > by_ratio[1] && by_ratio[1] > by_ratio[2],
+            "the error must fall with the ratio: {by_ratio:?}"
+        );
+        assert!(order.iter().all(|&p| p > 1.5), "observed orders {order:?}");
+        assert!(by_ratio[1] < 1e-4, "default ratio: error {}", by_ratio[1]);
+        let shallow = error(&velocity(gap, 2.0, 3), &reference);
+        let deep = error(&velocity(gap, 2.0, 8), &reference);
+        println!("  ratio 2: depth 3 error {shallow:.2e}, depth 8 error {deep:.2e}");
+        if gap_edges < 0.01 {
+            // pieces of 1/8 edge cannot resolve a gap of 0.003 edges
+            assert!(
+                shallow > 10.0 * deep,
+                "depth 3 {shallow:.2e}, depth 8 {deep:.2e}"
+            );
+        } else {
+            assert!(
+                shallow < 2.0 * deep,
+                "depth 3 {shallow:.2e}, depth 8 {deep:.2e}"
+            );
+        }
+    }
+}
+
 /// The short-range part of the single layer (`SingleLayer::local_part`, the operator of
 /// the semi-implicit step) against the full operator on a level-3 sphere: on a normal
 /// force varying on the mesh scale (wavelengths 2–6 mean edges) it must be within 60 % rms

@@ -62,6 +62,10 @@ pub struct QuadratureOptions {
     /// Most halvings of a near-singular triangle's adaptive subdivision (sub-triangles
     /// down to 2^-level of its size where the target is closest).
     pub max_subdivision: u32,
+    /// A sub-triangle of the adaptive subdivision is split until its distance from the
+    /// target is at least this many times its size (centroid to farthest corner), ≥ 1:
+    /// the rule's error falls with it at an observed order of 2 to 5 (docs/near-contact.md).
+    pub subdivision_ratio: f64,
     /// Subtract `(f_i·n_i) S_h[n]_i` (the `∫ G·n = 0` identity).
     pub subtract_normal: bool,
     /// Arithmetic of the vertex-rule point sum in [`SingleLayer::apply`] (the sparse
@@ -87,6 +91,7 @@ impl Default for QuadratureOptions {
             near_field_edges: 3.0,
             own_near_edges: 2.0,
             max_subdivision: 5,
+            subdivision_ratio: 2.0,
             subtract_normal: true,
             precision: SumPrecision::F64,
         }
@@ -179,7 +184,7 @@ fn self_row(
     if reach > 0.0 {
         merge_blocks(
             &mut b,
-            own_near_blocks(surf, i, reach, options.max_subdivision),
+            own_near_blocks(surf, i, reach, Subdivision::of(options)),
         );
     }
     b
@@ -264,7 +269,7 @@ impl<'q> SingleLayer<'q> {
             assert_eq!(q.blocks.len(), surfaces[s].positions.len());
             normal_residual.extend(q.normal_residual.iter().copied());
         }
-        let depth = options.max_subdivision;
+        let refine = Subdivision::of(options);
         let mut cross_blocks: Blocks = vec![Vec::new(); all_pos.len()];
         let mut near_pairs = 0;
         if options.near_field_edges > 0.0 && surfaces.len() > 1 {
@@ -278,7 +283,7 @@ impl<'q> SingleLayer<'q> {
                     let bounds = FaceBounds::new(other);
                     let results: Vec<(Vec<Block>, usize)> = (0..surf.positions.len())
                         .into_par_iter()
-                        .map(|i| near_blocks(surf.positions[i], other, &bounds, reach, depth))
+                        .map(|i| near_blocks(surf.positions[i], other, &bounds, reach, refine))
                         .collect();
                     for (i, (list, count)) in results.into_iter().enumerate() {
                         near_pairs += count;
@@ -633,7 +638,7 @@ fn near_blocks(
     other: &SurfaceRef,
     bounds: &FaceBounds,
     reach: f64,
-    depth: u32,
+    refine: Subdivision,
 ) -> (Vec<(usize, Matrix3<f64>)>, usize) {
     let mut out: Vec<(usize, Matrix3<f64>)> = Vec::new();
     if (x - bounds.centre).norm() > bounds.radius + reach {
@@ -645,7 +650,7 @@ fn near_blocks(
         if (x - c).norm_squared() > lim * lim {
             continue;
         }
-        if face_block(x, other, f, reach, depth, &mut out) {
+        if face_block(x, other, f, reach, refine, &mut out) {
             count += 1;
         }
     }
@@ -693,7 +698,7 @@ fn own_near_blocks(
     surf: &SurfaceRef,
     i: usize,
     reach: f64,
-    depth: u32,
+    refine: Subdivision,
 ) -> Vec<(usize, Matrix3<f64>)> {
     let topo = surf.topology;
     let mut faces: Vec<usize> = topo
@@ -706,21 +711,38 @@ fn own_near_blocks(
     faces.dedup();
     let mut out = Vec::new();
     for f in faces {
-        face_block(surf.positions[i], surf, f, reach, depth, &mut out);
+        face_block(surf.positions[i], surf, f, reach, refine, &mut out);
     }
     out
 }
 
+/// How far [`adaptive_face`] refines: at most `depth` halvings, until a sub-triangle is
+/// `ratio` times its size away from the target.
+#[derive(Debug, Clone, Copy)]
+struct Subdivision {
+    depth: u32,
+    ratio: f64,
+}
+
+impl Subdivision {
+    fn of(options: &QuadratureOptions) -> Self {
+        Self {
+            depth: options.max_subdivision,
+            ratio: options.subdivision_ratio,
+        }
+    }
+}
+
 /// Adds to `out` the near-singular correction of triangle `f` of `surf` for a target at
 /// `x`, if the triangle is within `reach`; returns whether it was. The triangle is
-/// integrated by [`adaptive_face`] (at most `depth` halvings), the point rule's share of
+/// integrated by [`adaptive_face`] (refined as `refine` says), the point rule's share of
 /// it subtracted.
 fn face_block(
     x: Vec3,
     surf: &SurfaceRef,
     f: usize,
     reach: f64,
-    depth: u32,
+    refine: Subdivision,
     out: &mut Vec<(usize, Matrix3<f64>)>,
 ) -> bool {
     let face = surf.topology.faces[f];
@@ -740,7 +762,7 @@ fn face_block(
     let af = surf.geometry.face_areas[f];
     let mut w = [Matrix3::zeros(); 3];
     let corners = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    adaptive_face(x, &c, corners, 1.0, depth, &mut w);
+    adaptive_face(x, &c, corners, 1.0, refine.depth, refine.ratio, &mut w);
     let mut blocks = Vec::with_capacity(3);
     for v in 0..3 {
         blocks.push((
@@ -755,7 +777,8 @@ fn face_block(
 /// `w_v += ∫_T G(x − y) φ_v(y) dA / A_face` over the sub-triangle `T` of the face with
 /// corners `c`, given by the barycentric coordinates of its corners (`fraction` of the
 /// face's area; `φ_v` the face's linear hat functions). A sub-triangle is split in four
-/// until its distance from `x` is at least twice its size (centroid to farthest corner) or `depth` halvings are used up, and is then integrated by the degree-2
+/// until its distance from `x` is at least `ratio` times its size (centroid to farthest
+/// corner) or `depth` halvings are used up, and is then integrated by the degree-2
 /// three-point rule: the refinement concentrates where the target is, O(log(size/d))
 /// levels of a few sub-triangles each instead of a uniform `4^level` grid.
 fn adaptive_face(
@@ -764,6 +787,7 @@ fn adaptive_face(
     corners: [[f64; 3]; 3],
     fraction: f64,
     depth: u32,
+    ratio: f64,
     w: &mut [Matrix3<f64>; 3],
 ) {
     let point = |b: &[f64; 3]| c[0] * b[0] + c[1] * b[1] + c[2] * b[2];
@@ -773,11 +797,11 @@ fn adaptive_face(
         .norm()
         .max((p[1] - m).norm())
         .max((p[2] - m).norm());
-    // |x − m| ± size bracket the distance: the exact one only when they straddle 2·size
+    // |x − m| ± size bracket the distance: the exact one only when they straddle ratio·size
     let centre_distance = (x - m).norm();
-    let far = centre_distance - size >= 2.0 * size
-        || (centre_distance >= 2.0 * size
-            && point_triangle_distance(x, p[0], p[1], p[2]) >= 2.0 * size);
+    let needed = ratio * size;
+    let far = centre_distance - size >= needed
+        || (centre_distance >= needed && point_triangle_distance(x, p[0], p[1], p[2]) >= needed);
     if depth == 0 || far {
         let mix = |a: f64, b: f64, e: f64| -> [f64; 3] {
             [0, 1, 2].map(|k| a * corners[0][k] + b * corners[1][k] + e * corners[2][k])
@@ -800,6 +824,6 @@ fn adaptive_face(
         [m20, m12, corners[2]],
         [m01, m12, m20],
     ] {
-        adaptive_face(x, c, sub, quarter, depth - 1, w);
+        adaptive_face(x, c, sub, quarter, depth - 1, ratio, w);
     }
 }
