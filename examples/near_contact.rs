@@ -2,11 +2,11 @@
 //! the gap between the membranes.
 //!
 //! ```text
-//! cargo run --release --example near_contact -- [--out docs/near_contact] [--levels 2,3] [--y0 0.1,0.25,0.5,1,1.5]
+//! cargo run --release --example near_contact -- [--out docs/near_contact] [--levels 2,3] [--y0 0.1,0.25,0.5,1,1.5] [--x 5]
 //! ```
 //!
-//! For each mesh level and initial offset y0 (z0 = 0, x from −5 a to +5 a, the default
-//! scene otherwise), the pair is run with the contact regularisation at 0.5, 1 and 2
+//! For each mesh level and initial offset y0 (z0 = 0, x from −X to +X, X = 5 a unless
+//! `--x` says otherwise, the default scene otherwise), the pair is run with the contact regularisation at 0.5, 1 and 2
 //! mean edge lengths (`solver.contact_range`). Where the meshes resolve the passage, Δy
 //! does not depend on that purely numerical parameter; where they do not, its spread
 //! over the three ranges is the size of the error a user would not otherwise see. The
@@ -24,12 +24,12 @@ use vesipair::sim::Silent;
 
 const RANGES: [f64; 3] = [0.5, 1.0, 2.0];
 
-fn run(level: u32, y0: f64, range: f64) -> Result<PairSummary> {
+fn run(level: u32, y0: f64, half_length: f64, range: f64) -> Result<PairSummary> {
     let sets = vec![
         format!("vesicle.mesh_level={level}"),
         format!("pair.y0={y0}"),
-        "pair.x0=-5".to_string(),
-        "pair.x_end=5".to_string(),
+        format!("pair.x0={}", -half_length),
+        format!("pair.x_end={half_length}"),
         format!("solver.contact_range={range}"),
     ];
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
@@ -53,13 +53,21 @@ fn main() -> Result<()> {
     let mut out = String::from("docs/near_contact");
     let mut levels: Vec<u32> = vec![2, 3];
     let mut offsets: Vec<f64> = vec![0.1, 0.25, 0.5, 1.0, 1.5];
+    let mut half_length = 5.0_f64;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--out" => out = args.next().context("--out PATH (without extension)")?,
             "--levels" => levels = list(&args.next().context("--levels 2,3")?, "--levels")?,
             "--y0" => offsets = list(&args.next().context("--y0 0.25,0.5")?, "--y0")?,
-            other => bail!("unknown argument {other}; expected --out, --levels or --y0"),
+            "--x" => {
+                half_length = args
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .filter(|v: &f64| *v > 0.0)
+                    .context("--x X: the run goes from x = −X to +X (a), X > 0")?
+            }
+            other => bail!("unknown argument {other}; expected --out, --levels, --y0 or --x"),
         }
     }
     let mut csv = String::from(
@@ -72,7 +80,7 @@ fn main() -> Result<()> {
         for &y0 in &offsets {
             let mut dys = Vec::new();
             for range in RANGES {
-                let s = match run(level, y0, range) {
+                let s = match run(level, y0, half_length, range) {
                     Ok(s) => s,
                     Err(e) => {
                         let cause = format!("{:#}", e).replace(',', ";");
@@ -136,7 +144,9 @@ fn main() -> Result<()> {
         .fold(0.0, f64::max);
     let xmax = offsets.iter().copied().fold(0.0, f64::max);
     let chart = Chart {
-        title: "Δy sensitivity to the contact regularisation (Ca = 50, z0 = 0, x: −5a → 5a)".into(),
+        title: format!(
+            "Δy sensitivity to the contact regularisation (Ca = 50, z0 = 0, x: −{half_length}a → {half_length}a)"
+        ),
         x_label: "y0 (a)".into(),
         y_label: "spread of Δy over contact range 0.5–2 h (%)".into(),
         x_range: (0.0, xmax * 1.05),
