@@ -58,14 +58,14 @@ fn options(ratio: f64, depth: u32) -> QuadratureOptions {
     }
 }
 
-/// Velocity at every vertex of `meshes` from `forces` with the cross-membrane rule
-/// `(ratio, depth)` and the given self corrections, and the seconds the operator took to
-/// build (the near-singular cross corrections: the self ones are reused).
+/// Velocity at every vertex of `meshes` from `forces` with the cross-membrane rule of
+/// `options` and the given self corrections, and the seconds the operator took to build
+/// (the near-singular cross corrections: the self ones are reused).
 fn velocity(
     meshes: &[(&Mesh, &Geometry)],
     own: &[&SelfQuadrature],
     forces: &[Vec3],
-    rule: (f64, u32),
+    options: &QuadratureOptions,
 ) -> (Vec<Vec3>, f64) {
     let surfaces: Vec<SurfaceRef> = meshes
         .iter()
@@ -76,7 +76,7 @@ fn velocity(
         })
         .collect();
     let t = Instant::now();
-    let op = SingleLayer::with_self_quadrature(&surfaces, own, &options(rule.0, rule.1));
+    let op = SingleLayer::with_self_quadrature(&surfaces, own, options);
     let seconds = t.elapsed().as_secs_f64();
     let mut u = vec![Vec3::zeros(); forces.len()];
     op.apply(forces, &mut u);
@@ -144,29 +144,15 @@ fn spheres(csv: &mut String) -> Result<Vec<Series>> {
         let selected: Vec<usize> = (0..n)
             .filter(|&i| (mesh.positions[i] - shift).norm() - 1.0 < 3.0 * h)
             .collect();
-        let (reference, ref_seconds) = velocity(&meshes, &own, &forces, REFERENCE);
+        let (reference, ref_seconds) =
+            velocity(&meshes, &own, &forces, &options(REFERENCE.0, REFERENCE.1));
         let mut line = format!("  gap {g:<6} h:");
-        let point_rule = {
-            let surfaces: Vec<SurfaceRef> = meshes
-                .iter()
-                .map(|(m, gm)| SurfaceRef {
-                    topology: &m.topology,
-                    positions: &m.positions,
-                    geometry: gm,
-                })
-                .collect();
-            let op = SingleLayer::with_self_quadrature(
-                &surfaces,
-                &own,
-                &QuadratureOptions {
-                    near_field_edges: 0.0,
-                    ..Default::default()
-                },
-            );
-            let mut u = vec![Vec3::zeros(); 2 * n];
-            op.apply(&forces, &mut u);
-            compare(&u, &reference, &geometry.vertex_normals, &selected)
+        let no_near_rule = QuadratureOptions {
+            near_field_edges: 0.0,
+            ..Default::default()
         };
+        let (u, _) = velocity(&meshes, &own, &forces, &no_near_rule);
+        let point_rule = compare(&u, &reference, &geometry.vertex_normals, &selected);
         *csv += &format!(
             "spheres,{g},{:.5},point rule,,{:.4e},{:.4e},,\n",
             g * h,
@@ -176,7 +162,7 @@ fn spheres(csv: &mut String) -> Result<Vec<Series>> {
         points[RULES.len()].push((g.log10(), point_rule.relative.max(1e-16).log10()));
         line += &format!(" point {:.1e}", point_rule.relative);
         for (k, &rule) in RULES.iter().enumerate() {
-            let (u, seconds) = velocity(&meshes, &own, &forces, rule);
+            let (u, seconds) = velocity(&meshes, &own, &forces, &options(rule.0, rule.1));
             let c = compare(&u, &reference, &geometry.vertex_normals, &selected);
             *csv += &format!(
                 "spheres,{g},{:.5},{},{},{:.4e},{:.4e},,{:.2}\n",
@@ -325,7 +311,12 @@ fn closest_approach(y0: f64, csv: &mut String) -> Result<()> {
         })
         .collect();
     let ca = scene.flow.capillary;
-    let (reference, _) = velocity(&meshes, &own_refs, &forces, REFERENCE);
+    let (reference, _) = velocity(
+        &meshes,
+        &own_refs,
+        &forces,
+        &options(REFERENCE.0, REFERENCE.1),
+    );
     println!(
         "part 2: y0 = {y0} a at its smallest gap {gap:.4} a = {:.2} h (x = {:.2} a, step {}), {} vertices within one edge",
         gap / mean_edge,
@@ -334,7 +325,7 @@ fn closest_approach(y0: f64, csv: &mut String) -> Result<()> {
         selected.len()
     );
     for &rule in &RULES {
-        let (u, seconds) = velocity(&meshes, &own_refs, &forces, rule);
+        let (u, seconds) = velocity(&meshes, &own_refs, &forces, &options(rule.0, rule.1));
         let c = compare(&u, &reference, &normals, &selected);
         let film = c.normal / (ca * gap);
         println!(

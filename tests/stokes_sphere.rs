@@ -188,40 +188,50 @@ fn vector_spherical_harmonic_responses() {
     }
 }
 
+/// Velocity on the level-3 unit sphere from a copy of it shifted by `shift`, whose vertex
+/// `j` carries the nodal force `force(j, geometry of the copy)`.
+fn velocity_from_shifted_sphere(
+    shift: Vec3,
+    force: impl Fn(usize, &vesipair::geometry::Geometry) -> Vec3,
+    options: &QuadratureOptions,
+) -> Vec<Vec3> {
+    let (m, g) = sphere(3);
+    let n = m.n_vertices();
+    let pos_b: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
+    let g_b = vesipair::geometry::Geometry::new(&m.topology, &pos_b);
+    let surfaces = [
+        SurfaceRef {
+            topology: &m.topology,
+            positions: &m.positions,
+            geometry: &g,
+        },
+        SurfaceRef {
+            topology: &m.topology,
+            positions: &pos_b,
+            geometry: &g_b,
+        },
+    ];
+    let op = SingleLayer::new(&surfaces, options);
+    let mut forces = vec![Vec3::zeros(); 2 * n];
+    for j in 0..n {
+        forces[n + j] = force(j, &g_b);
+    }
+    let mut u = vec![Vec3::zeros(); 2 * n];
+    op.apply(&forces, &mut u);
+    u.truncate(n);
+    u
+}
+
 #[test]
 fn near_singular_rule_recovers_flow_of_nearby_sphere() {
     // Sphere B carries a uniform traction c. Reference: the same polyhedral geometry with
     // every source triangle integrated by the finest subdivided rule. The exact flow of
     // a true sphere (Stokeslet plus degenerate quadrupole) is printed for comparison.
-    let (m, g) = sphere(3);
-    let n = m.n_vertices();
     let c = Vec3::new(0.2, 1.0, -0.4);
     for gap in [0.1, 0.03, 0.01] {
         let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
-        let pos_b: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
-        let g_b = vesipair::geometry::Geometry::new(&m.topology, &pos_b);
         let velocity = |options: &QuadratureOptions| {
-            let surfaces = [
-                SurfaceRef {
-                    topology: &m.topology,
-                    positions: &m.positions,
-                    geometry: &g,
-                },
-                SurfaceRef {
-                    topology: &m.topology,
-                    positions: &pos_b,
-                    geometry: &g_b,
-                },
-            ];
-            let op = SingleLayer::new(&surfaces, options);
-            let mut forces = vec![Vec3::zeros(); 2 * n];
-            for (j, a) in g_b.vertex_areas.iter().enumerate() {
-                forces[n + j] = c * *a;
-            }
-            let mut u = vec![Vec3::zeros(); 2 * n];
-            op.apply(&forces, &mut u);
-            u.truncate(n);
-            u
+            velocity_from_shifted_sphere(shift, |j, g_b| c * g_b.vertex_areas[j], options)
         };
         let reference = velocity(&QuadratureOptions {
             near_field_edges: 1e3,
@@ -260,43 +270,19 @@ fn near_singular_rule_recovers_flow_of_nearby_sphere() {
 #[test]
 fn the_near_singular_rule_converges_with_its_subdivision_ratio() {
     let (m, g) = sphere(3);
-    let n = m.n_vertices();
     let h = g.mean_edge;
     let traction = Vec3::new(0.2, 1.0, -0.4);
     let velocity = |gap: f64, ratio: f64, depth: u32| {
-        let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
-        let pos_b: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
-        let g_b = vesipair::geometry::Geometry::new(&m.topology, &pos_b);
-        let surfaces = [
-            SurfaceRef {
-                topology: &m.topology,
-                positions: &m.positions,
-                geometry: &g,
-            },
-            SurfaceRef {
-                topology: &m.topology,
-                positions: &pos_b,
-                geometry: &g_b,
-            },
-        ];
-        let op = SingleLayer::new(
-            &surfaces,
-            &QuadratureOptions {
-                subdivision_ratio: ratio,
-                max_subdivision: depth,
-                ..Default::default()
-            },
-        );
-        let mut forces = vec![Vec3::zeros(); 2 * n];
-        for j in 0..n {
+        let options = QuadratureOptions {
+            subdivision_ratio: ratio,
+            max_subdivision: depth,
+            ..Default::default()
+        };
+        let force = |j: usize, g_b: &vesipair::geometry::Geometry| {
             let cos_theta = m.positions[j].x;
-            forces[n + j] =
-                (traction + g_b.vertex_normals[j] * (3.0 * cos_theta)) * g_b.vertex_areas[j];
-        }
-        let mut u = vec![Vec3::zeros(); 2 * n];
-        op.apply(&forces, &mut u);
-        u.truncate(n);
-        u
+            (traction + g_b.vertex_normals[j] * (3.0 * cos_theta)) * g_b.vertex_areas[j]
+        };
+        velocity_from_shifted_sphere(Vec3::new(2.0 + gap, 0.0, 0.0), force, &options)
     };
     let error = |u: &[Vec3], reference: &[Vec3]| {
         let diff: Vec<Vec3> = u.iter().zip(reference).map(|(a, b)| a - b).collect();
