@@ -4,6 +4,7 @@
 //! units of `a`, the volume-equivalent radius. Faces are oriented counter-clockwise seen
 //! from outside, so `(x1 − x0) × (x2 − x0)` points along the outward normal.
 
+use crate::geometry::Geometry;
 use nalgebra::Vector3;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -297,23 +298,66 @@ pub fn ellipsoid(level: u32, axes: [f64; 3]) -> Result<Mesh, MeshError> {
     Ok(m)
 }
 
-/// Equal-volume prolate spheroid of reduced volume `nu` and volume-equivalent radius
-/// `radius`, long axis in the xy plane at angle `inclination` (radians) from x.
+/// Prolate vesicle of reduced volume `nu` and volume-equivalent radius `radius` *as
+/// triangulated*, long axis in the xy plane at angle `inclination` (radians) from x.
+///
+/// The icosphere is stretched to the spheroid `(x/l)² + (y/s)² + (z/s)² = 1`, with the
+/// aspect ratio `l/s` chosen (by bisection) so that the polyhedron's own
+/// `ν_h = 6√π V_h / A_h^{3/2}` equals `nu`, then scaled so that `V_h = (4π/3) radius³`.
+/// Vertices on the continuum spheroid of [`prolate_semi_axes`] would give a polyhedron
+/// with a smaller volume and reduced volume (ν_h = 0.9486 at level 3 and 0.9496 at level 4
+/// for ν = 0.95), and since the run keeps the discrete area and volume, each level would
+/// simulate a different vesicle. The aspect ratio converges to the continuum one at
+/// O(h²). If `nu` is at or above the icosphere's own `ν_h` (about 1 − 3e-3 at level 3),
+/// the result is the scaled icosphere.
 pub fn prolate_vesicle(
     level: u32,
     nu: f64,
     radius: f64,
     inclination: f64,
 ) -> Result<Mesh, MeshError> {
-    let (long, short) = prolate_semi_axes(nu, radius);
-    let mut m = ellipsoid(level, [long, short, short])?;
+    let sphere = icosphere(level)?;
+    let stretched = |ratio: f64| {
+        let short = 1.0 / ratio.cbrt();
+        let axes = [ratio * short, short, short];
+        let mut positions = sphere.positions.clone();
+        for p in &mut positions {
+            p.x *= axes[0];
+            p.y *= axes[1];
+            p.z *= axes[2];
+        }
+        let g = Geometry::new(&sphere.topology, &positions);
+        (positions, g)
+    };
+    let discrete_nu = |ratio: f64| stretched(ratio).1.reduced_volume();
+    let ratio = if nu >= discrete_nu(1.0) {
+        1.0
+    } else {
+        // ν_h falls monotonically with the aspect ratio
+        let (mut lo, mut hi) = (1.0_f64, 50.0_f64);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if discrete_nu(mid) > nu {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let (mut positions, g) = stretched(ratio);
+    let scale = radius / g.equivalent_radius();
     let (s, c) = inclination.sin_cos();
-    for p in &mut m.positions {
-        let (x, y) = (p.x, p.y);
+    for p in &mut positions {
+        let (x, y) = (p.x * scale, p.y * scale);
         p.x = c * x - s * y;
         p.y = s * x + c * y;
+        p.z *= scale;
     }
-    Ok(m)
+    Ok(Mesh {
+        topology: sphere.topology,
+        positions,
+    })
 }
 
 #[cfg(test)]
@@ -340,6 +384,49 @@ mod tests {
         }
         let (l, s) = prolate_semi_axes(0.95, 1.0);
         assert!((l - 1.3575).abs() < 1e-3 && (s - 0.8583).abs() < 1e-3);
+    }
+
+    /// The triangulated vesicle has the prescribed ν and volume to rounding at every
+    /// level, and its axis ratio tends to the continuum spheroid's at second order.
+    #[test]
+    fn prolate_vesicle_has_the_prescribed_discrete_reduced_volume_and_volume() {
+        for nu in [0.9, 0.95, 0.99] {
+            let continuum = {
+                let (l, s) = prolate_semi_axes(nu, 1.0);
+                l / s
+            };
+            let mut errors = Vec::new();
+            for level in 2..=5 {
+                let radius = 1.3;
+                let m = prolate_vesicle(level, nu, radius, 0.0).unwrap();
+                let g = Geometry::new(&m.topology, &m.positions);
+                let volume = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+                assert!(
+                    (g.reduced_volume() - nu).abs() < 1e-12,
+                    "level {level} nu {nu}"
+                );
+                assert!(
+                    (g.volume / volume - 1.0).abs() < 1e-12,
+                    "level {level} nu {nu}"
+                );
+                let extent = |axis: usize| m.positions.iter().map(|p| p[axis]).fold(0.0, f64::max);
+                errors.push((extent(0) / extent(1) / continuum - 1.0).abs());
+            }
+            let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+            let errors: Vec<String> = errors.iter().map(|e| format!("{e:.2e}")).collect();
+            println!(
+                "nu {nu}: axis ratio against the continuum {continuum:.4}, levels 2-5: \
+                 {errors:?}, observed order {orders:.2?}"
+            );
+            assert!(orders.iter().all(|&p| p > 1.8), "orders {orders:?}");
+        }
+        // At ν = 1 (and above the icosphere's own ν_h) the result is the scaled icosphere.
+        let m = prolate_vesicle(3, 1.0, 2.0, 0.4).unwrap();
+        let g = Geometry::new(&m.topology, &m.positions);
+        let r: Vec<f64> = m.positions.iter().map(|p| p.norm()).collect();
+        let spread =
+            r.iter().fold(0.0_f64, |a, &x| a.max(x)) - r.iter().fold(9.0_f64, |a, &x| a.min(x));
+        assert!(spread < 1e-12 && (g.equivalent_radius() - 2.0).abs() < 1e-12);
     }
 
     #[test]

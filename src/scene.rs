@@ -751,7 +751,8 @@ impl Scene {
         let v = self.vesicle(index);
         let (r, s) = (&self.relax, &self.solver);
         // v2: the tension solve starts from an extrapolation (solver.tension_extrapolation)
-        let mut out = String::from("vesipair relax key v2\n");
+        // v3: the initial mesh has the prescribed ν and volume as triangulated
+        let mut out = String::from("vesipair relax key v3\n");
         let mut float = |k: &str, x: f64| {
             let _ = writeln!(out, "{k}={:016x}", x.to_bits());
         };
