@@ -490,3 +490,170 @@ fn the_far_coupling_and_its_error_estimate_against_the_full_sum() {
         relative[3]
     );
 }
+
+/// The exterior velocity of a unit sphere carrying the traction `E·n` (E symmetric,
+/// traceless; η = 1): a stresslet and its Laplacian,
+/// `u = −(4π/3) E_jk ∂_k G_ij − (2π/15) E_jk ∂_k ∇²G_ij
+///    = force_dipole_velocity(x, 4πE/3) + E x/(5r⁵) − x (xᵀE x)/(2r⁷)`,
+/// which is `E·x/5` on the sphere.
+fn sphere_strain_exterior(strain: &nalgebra::Matrix3<f64>, x: Vec3) -> Vec3 {
+    let r = x.norm();
+    let d = strain * (4.0 * std::f64::consts::PI / 3.0);
+    vesipair::stokes::far::force_dipole_velocity(x, &d) + strain * x / (5.0 * r.powi(5))
+        - x * (x.dot(&(strain * x)) / (2.0 * r.powi(7)))
+}
+
+/// Nodal forces `F_j = ∫_S f φ_j dA` of the traction `f` on the unit sphere, through the
+/// flat triangles mapped radially onto it (16 sub-triangles per face, 3 points each).
+fn galerkin_forces(
+    topology: &vesipair::mesh::Topology,
+    positions: &[Vec3],
+    traction: impl Fn(Vec3) -> Vec3,
+) -> Vec<Vec3> {
+    let mut forces = vec![Vec3::zeros(); positions.len()];
+    let n = 4;
+    for face in &topology.faces {
+        let c = face.map(|v| positions[v]);
+        let normal = (c[1] - c[0]).cross(&(c[2] - c[0]));
+        let sub_area = 0.5 * normal.norm() / (n * n) as f64;
+        let unit = normal.normalize();
+        let mut add = |b: [f64; 3], w: f64| {
+            let y = c[0] * b[0] + c[1] * b[1] + c[2] * b[2];
+            // radial map onto the sphere: dA_S = (y·n_f)/|y|³ dA
+            let jacobian = y.dot(&unit) / y.norm().powi(3);
+            let f = traction(y.normalize()) * (w * jacobian);
+            for k in 0..3 {
+                forces[face[k]] += f * b[k];
+            }
+        };
+        for i in 0..n {
+            for j in 0..n - i {
+                let corner = |a: f64, b: f64| [a / n as f64, b / n as f64];
+                let tris = [
+                    [
+                        corner(i as f64, j as f64),
+                        corner(i as f64 + 1.0, j as f64),
+                        corner(i as f64, j as f64 + 1.0),
+                    ],
+                    [
+                        corner(i as f64 + 1.0, j as f64),
+                        corner(i as f64 + 1.0, j as f64 + 1.0),
+                        corner(i as f64, j as f64 + 1.0),
+                    ],
+                ];
+                let count = if i + j + 1 < n { 2 } else { 1 };
+                for t in &tris[..count] {
+                    for (p, q) in [
+                        (2.0 / 3.0, 1.0 / 6.0),
+                        (1.0 / 6.0, 2.0 / 3.0),
+                        (1.0 / 6.0, 1.0 / 6.0),
+                    ] {
+                        let s = t[0][0] + p * (t[1][0] - t[0][0]) + q * (t[2][0] - t[0][0]);
+                        let u = t[0][1] + p * (t[1][1] - t[0][1]) + q * (t[2][1] - t[0][1]);
+                        add([1.0 - s - u, s, u], sub_area / 3.0);
+                    }
+                }
+            }
+        }
+    }
+    forces
+}
+
+/// The velocity one membrane induces on another, through the solver's own coupling
+/// (vertex rule beyond `near_field_edges`, adaptive rule within), against the exact
+/// exterior field of a sphere: second order for sampled and for Galerkin nodal forces
+/// of the traction `E·n`, also on a mesh the flow has carried round (a twist of 1 rad
+/// per unit z about z), and for the exact discrete tension force `−∂A/∂x_j` of a unit
+/// tension, whose exterior field vanishes. Targets: a level-3 unit sphere 0.8 a away.
+#[test]
+fn the_coupling_converges_to_the_exterior_field_of_a_sphere() {
+    let strain = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    // the formula is the single layer on the sphere itself
+    let x = Vec3::new(0.3, -0.5, 0.2).normalize();
+    assert!((sphere_strain_exterior(&strain, x) - strain * x / 5.0).norm() < 1e-12);
+    let (target, target_geometry) = sphere(3);
+    let shift = Vec3::new(2.5, 0.8, 0.3);
+    let target_positions: Vec<Vec3> = target.positions.iter().map(|p| p + shift).collect();
+    let exact: Vec<Vec3> = target_positions
+        .iter()
+        .map(|x| sphere_strain_exterior(&strain, *x))
+        .collect();
+    let n = target_positions.len();
+    for twist in [0.0, 1.0] {
+        for kind in ["sampled", "Galerkin", "tension"] {
+            let errors: Vec<f64> = (2..=4)
+                .map(|level| {
+                    let (mut source, _) = sphere(level);
+                    for p in &mut source.positions {
+                        let (s, c) = (twist * p.z).sin_cos();
+                        *p = Vec3::new(c * p.x - s * p.y, s * p.x + c * p.y, p.z);
+                    }
+                    let g = vesipair::geometry::Geometry::new(&source.topology, &source.positions);
+                    let traction = |y: Vec3| strain * y;
+                    let mut forces = vec![Vec3::zeros(); n];
+                    match kind {
+                        "sampled" => forces.extend(
+                            source
+                                .positions
+                                .iter()
+                                .zip(&g.vertex_areas)
+                                .map(|(p, a)| traction(p.normalize()) * *a),
+                        ),
+                        "Galerkin" => forces.extend(galerkin_forces(
+                            &source.topology,
+                            &source.positions,
+                            traction,
+                        )),
+                        _ => {
+                            forces.resize(n + source.positions.len(), Vec3::zeros());
+                            let faces = source.topology.faces.iter().zip(&g.face_area_gradients);
+                            for (face, gradients) in faces {
+                                for k in 0..3 {
+                                    forces[n + face[k]] -= gradients[k];
+                                }
+                            }
+                        }
+                    }
+                    let op = SingleLayer::new(
+                        &[
+                            SurfaceRef {
+                                topology: &target.topology,
+                                positions: &target_positions,
+                                geometry: &target_geometry,
+                            },
+                            SurfaceRef {
+                                topology: &source.topology,
+                                positions: &source.positions,
+                                geometry: &g,
+                            },
+                        ],
+                        &QuadratureOptions::default(),
+                    );
+                    let mut u = vec![Vec3::zeros(); forces.len()];
+                    op.apply(&forces, &mut u);
+                    if kind == "tension" {
+                        // absolute: the velocity scale of a unit tension on a unit sphere is 1
+                        return max_norm(&u[..n]);
+                    }
+                    let diff: Vec<Vec3> = u[..n].iter().zip(&exact).map(|(a, b)| a - b).collect();
+                    max_norm(&diff) / max_norm(&exact)
+                })
+                .collect();
+            let observed = orders(&errors);
+            println!(
+                "coupling, twist {twist} rad, {kind} forces: error at levels 2-4 {}, observed order {observed:.2?}",
+                errors.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(" / ")
+            );
+            assert!(
+                observed[1] > 1.8,
+                "{kind}, twist {twist}: orders {observed:?}"
+            );
+            let bound = if kind == "tension" { 2e-4 } else { 2e-3 };
+            assert!(
+                errors[2] < bound,
+                "{kind}, twist {twist}: level 4 error {:.2e}",
+                errors[2]
+            );
+        }
+    }
+}
