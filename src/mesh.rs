@@ -263,18 +263,24 @@ pub fn prolate_semi_axes(nu: f64, radius: f64) -> (f64, f64) {
     if nu >= 1.0 {
         return (radius, radius);
     }
+    let ratio = aspect_ratio_for(nu, reduced);
+    let short = 1.0 / ratio.cbrt();
+    (ratio * short * radius, short * radius)
+}
+
+/// The aspect ratio in [1, 50] at which `reduced_volume(ratio)`, which falls with the
+/// ratio, equals `nu` (bisection to rounding).
+fn aspect_ratio_for(nu: f64, reduced_volume: impl Fn(f64) -> f64) -> f64 {
     let (mut lo, mut hi) = (1.0_f64, 50.0_f64);
-    for _ in 0..200 {
+    for _ in 0..100 {
         let mid = 0.5 * (lo + hi);
-        if reduced(mid) > nu {
+        if reduced_volume(mid) > nu {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    let ratio = 0.5 * (lo + hi);
-    let short = 1.0 / ratio.cbrt();
-    (ratio * short * radius, short * radius)
+    0.5 * (lo + hi)
 }
 
 /// Surface area of the prolate spheroid with semi-axes `long ≥ short`.
@@ -333,17 +339,7 @@ pub fn prolate_vesicle(
     let ratio = if nu >= discrete_nu(1.0) {
         1.0
     } else {
-        // ν_h falls monotonically with the aspect ratio
-        let (mut lo, mut hi) = (1.0_f64, 50.0_f64);
-        for _ in 0..100 {
-            let mid = 0.5 * (lo + hi);
-            if discrete_nu(mid) > nu {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
+        aspect_ratio_for(nu, discrete_nu)
     };
     let (mut positions, g) = stretched(ratio);
     let scale = radius / g.equivalent_radius();
