@@ -68,7 +68,13 @@ fn main() -> Result<()> {
             (4, 1000.0),
             (5, 0.0),
         ] {
-            let u = velocity(level, reach)?;
+            // the reference's own ingredients are not computed twice (level 5 is most
+            // of the example's time)
+            let u = match (level, reach) {
+                (4, 0.0) => u4.clone(),
+                (5, 0.0) => u5.clone(),
+                _ => velocity(level, reach)?,
+            };
             let error = u
                 .iter()
                 .zip(&reference)
