@@ -183,6 +183,57 @@ impl Moments {
     }
 }
 
+/// Where a point rule should place the nodal force of each vertex: the centroid of the
+/// vertex's hat function `φ_j` on the smooth surface through the vertices, to O(h²),
+///
+/// ```text
+/// x̃_j = x_j + (I − n_j n_jᵀ)(c_j − x_j) − K_j ⟨|y − x_j|²⟩_j / (4 A_j),
+/// c_j − x_j       = Σ_{f∋j} A_f (e_a + e_b) / 12 / A_j          (flat one-ring, ∫φ_j y dA / A_j),
+/// ⟨|y − x_j|²⟩_j  = Σ_{f∋j} A_f (|e_a|² + e_a·e_b + |e_b|²) / 30 / A_j,
+/// K_j = ∂A/∂x_j ≈ 2 H_j A_j n_j                                  (mean-curvature vector),
+/// ```
+///
+/// with `e_a`, `e_b` the edges from `x_j` to the other two corners of face `f` and `A_j`
+/// the barycentric dual area. The tangential part is the flat one-ring's hat centroid;
+/// the normal part replaces the chords' sagitta by the smooth patch's depth below its
+/// tangent plane, `H |t|² / 2` for isotropic curvature. A nodal force `F_j ≈ ∫ f φ_j dA`
+/// placed at `x̃_j` has the first moment of the force density it stands for; placed at
+/// the vertex, its far field is off by `∇G · F_j (c_j − x_j)`, which is first order in
+/// the edge length once the membrane has carried its mesh round (the vertices then sit
+/// off their cells' centres by a fraction of an edge). Lengths in `a`.
+pub fn hat_centroids(topology: &Topology, positions: &[Vec3], geometry: &Geometry) -> Vec<Vec3> {
+    let n = positions.len();
+    let mut first = vec![Vec3::zeros(); n];
+    let mut second = vec![0.0; n];
+    let mut curvature = vec![Vec3::zeros(); n];
+    for (f, face) in topology.faces.iter().enumerate() {
+        let area = geometry.face_areas[f];
+        for k in 0..3 {
+            let j = face[k];
+            let ea = positions[face[(k + 1) % 3]] - positions[j];
+            let eb = positions[face[(k + 2) % 3]] - positions[j];
+            first[j] += (ea + eb) * (area / 12.0);
+            second[j] += area * (ea.norm_squared() + ea.dot(&eb) + eb.norm_squared()) / 30.0;
+            curvature[j] += geometry.face_area_gradients[f][k];
+        }
+    }
+    (0..n)
+        .map(|j| {
+            let a = geometry.vertex_areas[j];
+            let normal = geometry.vertex_normals[j];
+            let offset = first[j] / a;
+            let tangential = offset - normal * normal.dot(&offset);
+            let normal_part = -curvature[j] * (second[j] / (4.0 * a * a));
+            match std::env::var("HC_MODE").ok().as_deref() {
+                Some("1") => positions[j] + tangential,
+                Some("2") => positions[j] + normal_part,
+                Some("3") => positions[j] + offset,
+                _ => positions[j] + tangential + normal_part,
+            }
+        })
+        .collect()
+}
+
 /// Smallest interior angle over all faces (radians): the mesh-quality guard.
 pub fn min_angle(topology: &Topology, positions: &[Vec3]) -> f64 {
     // the smallest angle has the largest cosine: one acos instead of one per corner

@@ -4,13 +4,16 @@
 use crate::bending::BendingScheme;
 use crate::geometry::cross_section;
 use crate::mesh::{prolate_vesicle, MeshError, Vec3};
-use crate::scene::{BendingSchemeName, ContactPolicy, IntegratorName, KernelPrecisionName, Scene};
+use crate::scene::{
+    BendingSchemeName, ContactPolicy, CouplingPointsName, IntegratorName, KernelPrecisionName,
+    Scene,
+};
 use crate::sim::relax::RelaxSettings;
 use crate::sim::{
     overlapping, Guard, ImplicitOptions, Integrator, Observer, ObserverError, SimError, Simulation,
     State, StepParams, StepReport, Vesicle,
 };
-use crate::stokes::{QuadratureOptions, SumPrecision};
+use crate::stokes::{CouplingPoints, QuadratureOptions, SumPrecision};
 use crate::tension::TensionOptions;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -32,6 +35,10 @@ pub fn step_params(scene: &Scene) -> StepParams {
             precision: match s.kernel_precision {
                 KernelPrecisionName::F64 => SumPrecision::F64,
                 KernelPrecisionName::Mixed => SumPrecision::Mixed,
+            },
+            coupling_points: match s.coupling_points {
+                CouplingPointsName::HatCentroid => CouplingPoints::HatCentroid,
+                CouplingPointsName::Vertex => CouplingPoints::Vertex,
             },
             ..Default::default()
         },

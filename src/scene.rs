@@ -289,6 +289,28 @@ impl KernelPrecisionName {
     }
 }
 
+/// Where the point rule between different membranes places the nodal forces (the
+/// implementation lives in `stokes`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CouplingPointsName {
+    /// At the vertices (the default).
+    #[default]
+    Vertex,
+    /// At each vertex's hat centroid on the smooth surface (docs/solver-core.md).
+    HatCentroid,
+}
+
+impl CouplingPointsName {
+    /// The TOML spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CouplingPointsName::Vertex => "vertex",
+            CouplingPointsName::HatCentroid => "hat_centroid",
+        }
+    }
+}
+
 /// Numerical parameters of the boundary-integral solver.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -298,6 +320,9 @@ pub struct Solver {
     /// Arithmetic of the direct point sum: `mixed` (f32 pairs, f64 sums; the default) or
     /// `f64`.
     pub kernel_precision: KernelPrecisionName,
+    /// Where the point rule between different membranes places each nodal force:
+    /// `vertex` (the default) or `hat_centroid`. A single membrane is unaffected.
+    pub coupling_points: CouplingPointsName,
     /// Relative residual of the iterative tension solve, in (0, 1).
     pub tension_tolerance: f64,
     /// Iteration cap of the tension solve, > 0.
@@ -344,6 +369,7 @@ impl Default for Solver {
         Solver {
             bending_scheme: BendingSchemeName::Julicher,
             kernel_precision: KernelPrecisionName::Mixed,
+            coupling_points: CouplingPointsName::Vertex,
             tension_tolerance: 1e-8,
             tension_max_iterations: 100,
             implicit_tolerance: 1e-4,
@@ -740,7 +766,8 @@ impl Scene {
 
     /// Stable 16-hex-digit key (FNV-1a 64) of everything the single-vesicle relaxation
     /// of vesicle `index` depends on: that vesicle's resolved parameters, `[flow]`,
-    /// `time.dt`, `[relax]` and `[solver]` except `threads`. Vesicles with identical
+    /// `time.dt`, `[relax]` and `[solver]` except `threads` (results do not depend on it)
+    /// and `coupling_points` (a single membrane has no coupling). Vesicles with identical
     /// parameters share a key.
     pub fn relax_key(&self, index: usize) -> String {
         format!("{:016x}", fnv1a64(self.relax_canonical(index).as_bytes()))
@@ -1377,6 +1404,11 @@ mod tests {
         assert_ne!(with(&["solver.kernel_precision=f64"]).relax_key(0), key);
         assert_ne!(with(&["solver.near_subdivision_ratio=4"]).relax_key(0), key);
         assert_ne!(with(&["solver.near_subdivision_depth=8"]).relax_key(0), key);
+        // a single membrane has no coupling
+        assert_eq!(
+            with(&["solver.coupling_points=hat_centroid"]).relax_key(0),
+            key
+        );
         // the defaults written out keep the key
         assert_eq!(
             with(&[

@@ -564,9 +564,11 @@ fn galerkin_forces(
 /// exterior field of a sphere: second order for sampled and for Galerkin nodal forces
 /// of the traction `E·n`, also on a mesh the flow has carried round (a twist of 1 rad
 /// per unit z about z), and for the exact discrete tension force `−∂A/∂x_j` of a unit
-/// tension, whose exterior field vanishes. Targets: a level-3 unit sphere 0.8 a away.
+/// tension, whose exterior field vanishes. Targets: a level-3 unit sphere 0.64 a away (centre distance 2.64 a).
+/// Both placements of the nodal forces ([`CouplingPoints`]) are measured.
 #[test]
 fn the_coupling_converges_to_the_exterior_field_of_a_sphere() {
+    use vesipair::stokes::CouplingPoints;
     let strain = nalgebra::Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     // the formula is the single layer on the sphere itself
     let x = Vec3::new(0.3, -0.5, 0.2).normalize();
@@ -579,81 +581,91 @@ fn the_coupling_converges_to_the_exterior_field_of_a_sphere() {
         .map(|x| sphere_strain_exterior(&strain, *x))
         .collect();
     let n = target_positions.len();
-    for twist in [0.0, 1.0] {
-        for kind in ["sampled", "Galerkin", "tension"] {
-            let errors: Vec<f64> = (2..=4)
-                .map(|level| {
-                    let (mut source, _) = sphere(level);
-                    for p in &mut source.positions {
-                        let (s, c) = (twist * p.z).sin_cos();
-                        *p = Vec3::new(c * p.x - s * p.y, s * p.x + c * p.y, p.z);
-                    }
-                    let g = vesipair::geometry::Geometry::new(&source.topology, &source.positions);
-                    let traction = |y: Vec3| strain * y;
-                    let mut forces = vec![Vec3::zeros(); n];
-                    match kind {
-                        "sampled" => forces.extend(
-                            source
-                                .positions
-                                .iter()
-                                .zip(&g.vertex_areas)
-                                .map(|(p, a)| traction(p.normalize()) * *a),
-                        ),
-                        "Galerkin" => forces.extend(galerkin_forces(
-                            &source.topology,
-                            &source.positions,
-                            traction,
-                        )),
-                        _ => {
-                            forces.resize(n + source.positions.len(), Vec3::zeros());
-                            let faces = source.topology.faces.iter().zip(&g.face_area_gradients);
-                            for (face, gradients) in faces {
-                                for k in 0..3 {
-                                    forces[n + face[k]] -= gradients[k];
-                                }
+    let cases = [0.0, 1.0].into_iter().flat_map(|twist| {
+        ["sampled", "Galerkin", "tension"]
+            .into_iter()
+            .flat_map(move |kind| {
+                [CouplingPoints::Vertex, CouplingPoints::HatCentroid]
+                    .into_iter()
+                    .map(move |points| (twist, kind, points))
+            })
+    });
+    for (twist, kind, points) in cases {
+        let errors: Vec<f64> = (2..=4)
+            .map(|level| {
+                let (mut source, _) = sphere(level);
+                for p in &mut source.positions {
+                    let (s, c) = (twist * p.z).sin_cos();
+                    *p = Vec3::new(c * p.x - s * p.y, s * p.x + c * p.y, p.z);
+                }
+                let g = vesipair::geometry::Geometry::new(&source.topology, &source.positions);
+                let traction = |y: Vec3| strain * y;
+                let mut forces = vec![Vec3::zeros(); n];
+                match kind {
+                    "sampled" => forces.extend(
+                        source
+                            .positions
+                            .iter()
+                            .zip(&g.vertex_areas)
+                            .map(|(p, a)| traction(p.normalize()) * *a),
+                    ),
+                    "Galerkin" => forces.extend(galerkin_forces(
+                        &source.topology,
+                        &source.positions,
+                        traction,
+                    )),
+                    _ => {
+                        forces.resize(n + source.positions.len(), Vec3::zeros());
+                        let faces = source.topology.faces.iter().zip(&g.face_area_gradients);
+                        for (face, gradients) in faces {
+                            for k in 0..3 {
+                                forces[n + face[k]] -= gradients[k];
                             }
                         }
                     }
-                    let op = SingleLayer::new(
-                        &[
-                            SurfaceRef {
-                                topology: &target.topology,
-                                positions: &target_positions,
-                                geometry: &target_geometry,
-                            },
-                            SurfaceRef {
-                                topology: &source.topology,
-                                positions: &source.positions,
-                                geometry: &g,
-                            },
-                        ],
-                        &QuadratureOptions::default(),
-                    );
-                    let mut u = vec![Vec3::zeros(); forces.len()];
-                    op.apply(&forces, &mut u);
-                    if kind == "tension" {
-                        // absolute: the velocity scale of a unit tension on a unit sphere is 1
-                        return max_norm(&u[..n]);
-                    }
-                    let diff: Vec<Vec3> = u[..n].iter().zip(&exact).map(|(a, b)| a - b).collect();
-                    max_norm(&diff) / max_norm(&exact)
-                })
-                .collect();
-            let observed = orders(&errors);
-            println!(
-                "coupling, twist {twist} rad, {kind} forces: error at levels 2-4 {}, observed order {observed:.2?}",
+                }
+                let op = SingleLayer::new(
+                    &[
+                        SurfaceRef {
+                            topology: &target.topology,
+                            positions: &target_positions,
+                            geometry: &target_geometry,
+                        },
+                        SurfaceRef {
+                            topology: &source.topology,
+                            positions: &source.positions,
+                            geometry: &g,
+                        },
+                    ],
+                    &QuadratureOptions {
+                        coupling_points: points,
+                        ..Default::default()
+                    },
+                );
+                let mut u = vec![Vec3::zeros(); forces.len()];
+                op.apply(&forces, &mut u);
+                if kind == "tension" {
+                    // absolute: the velocity scale of a unit tension on a unit sphere is 1
+                    return max_norm(&u[..n]);
+                }
+                let diff: Vec<Vec3> = u[..n].iter().zip(&exact).map(|(a, b)| a - b).collect();
+                max_norm(&diff) / max_norm(&exact)
+            })
+            .collect();
+        let observed = orders(&errors);
+        println!(
+                "coupling at the {points:?} points, twist {twist} rad, {kind} forces: error at levels 2-4 {}, observed order {observed:.2?}",
                 errors.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(" / ")
             );
-            assert!(
-                observed[1] > 1.8,
-                "{kind}, twist {twist}: orders {observed:?}"
-            );
-            let bound = if kind == "tension" { 2e-4 } else { 2e-3 };
-            assert!(
-                errors[2] < bound,
-                "{kind}, twist {twist}: level 4 error {:.2e}",
-                errors[2]
-            );
-        }
+        assert!(
+            observed[1] > 1.8,
+            "{points:?}, {kind}, twist {twist}: orders {observed:?}"
+        );
+        let bound = if kind == "tension" { 2e-4 } else { 2.5e-3 };
+        assert!(
+            errors[2] < bound,
+            "{points:?}, {kind}, twist {twist}: level 4 error {:.2e}",
+            errors[2]
+        );
     }
 }

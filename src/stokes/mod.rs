@@ -15,14 +15,16 @@
 //! closer than `near_field_edges` mean edge lengths, by an adaptively subdivided rule.
 //! The last term subtracts the singularity with `∫ G·n dA = 0` on the target's own closed
 //! surface: `S_h[n]_i` is the discrete operator applied to the normal field, which would
-//! vanish for exact quadrature. Velocities in κ/(η a²), η = 1.
+//! vanish for exact quadrature. Between membranes the point rule can place each nodal
+//! force at its vertex's hat centroid `x̃_j` instead of `x_j` ([`CouplingPoints`]).
+//! Velocities in κ/(η a²), η = 1.
 
 pub mod far;
 pub mod kernel;
 pub mod mixed;
 pub mod quadrature;
 
-use crate::geometry::{point_triangle_distance, Geometry};
+use crate::geometry::{hat_centroids, point_triangle_distance, Geometry};
 use crate::mesh::{Topology, Vec3};
 use far::Hierarchy;
 use kernel::{stokeslet_sum, Soa};
@@ -71,6 +73,24 @@ pub struct QuadratureOptions {
     /// Arithmetic of the vertex-rule point sum in [`SingleLayer::apply`] (the sparse
     /// corrections are always `f64`).
     pub precision: SumPrecision,
+    /// Where the point rule between different membranes places the nodal forces.
+    pub coupling_points: CouplingPoints,
+}
+
+/// Source points of the point rule between different membranes (a membrane's own sum
+/// always uses its vertices, which its singular corrections are built around). Measured
+/// in docs/solver-core.md: on smooth tractions and uniform tension of fresh meshes the
+/// vertices are 1.3–2× more accurate; on the relaxed vesicle's own forces the hat
+/// centroids bring level 3 within 0.02 % of level 4 in the velocity induced 2.5 a away
+/// (0.8 % at the vertices) and within 0.3 % in Δy at y0 = 1.5 a (3 %).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CouplingPoints {
+    /// Each nodal force at its vertex.
+    #[default]
+    Vertex,
+    /// Each nodal force at its vertex's hat centroid ([`crate::geometry::hat_centroids`]):
+    /// the far field then has the first moment of a force density `F_j φ_j / A_j`.
+    HatCentroid,
 }
 
 /// Arithmetic of the direct point sum.
@@ -94,6 +114,7 @@ impl Default for QuadratureOptions {
             subdivision_ratio: 2.0,
             subtract_normal: true,
             precision: SumPrecision::F64,
+            coupling_points: CouplingPoints::Vertex,
         }
     }
 }
@@ -210,6 +231,12 @@ pub struct SingleLayer<'q> {
     pub near_pairs: usize,
     /// Each membrane's vertices, for the per-membrane sums of the far coupling.
     surface_points: Vec<Vec<Vec3>>,
+    /// Each membrane's source points as other membranes see it ([`CouplingPoints`]).
+    coupling_sources: Vec<Vec<Vec3>>,
+    /// With hat-centroid coupling and more than one membrane: per target membrane `s`,
+    /// the sources of its point sum (its own vertices, the other membranes' coupling
+    /// sources), in global order; empty otherwise.
+    sources_seen_by: Vec<Soa>,
     /// Set by [`SingleLayer::use_far_coupling`]: the membranes' coarser levels, through
     /// which different membranes then interact.
     far: Option<&'q [Hierarchy]>,
@@ -269,6 +296,37 @@ impl<'q> SingleLayer<'q> {
             assert_eq!(q.blocks.len(), surfaces[s].positions.len());
             normal_residual.extend(q.normal_residual.iter().copied());
         }
+        // with the vertices everywhere one sum over all pairs serves every membrane
+        let shifted = options.coupling_points == CouplingPoints::HatCentroid && surfaces.len() > 1;
+        let coupling_sources: Vec<Vec<Vec3>> = surfaces
+            .iter()
+            .map(|s| {
+                if shifted {
+                    hat_centroids(s.topology, s.positions, s.geometry)
+                } else {
+                    s.positions.to_vec()
+                }
+            })
+            .collect();
+        let sources_seen_by: Vec<Soa> = if shifted {
+            (0..surfaces.len())
+                .map(|s| {
+                    let seen: Vec<Vec3> = (0..surfaces.len())
+                        .flat_map(|t| {
+                            if t == s {
+                                surfaces[t].positions.iter()
+                            } else {
+                                coupling_sources[t].iter()
+                            }
+                        })
+                        .copied()
+                        .collect();
+                    Soa::from_vec3(&seen)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let refine = Subdivision::of(options);
         let mut cross_blocks: Blocks = vec![Vec::new(); all_pos.len()];
         let mut near_pairs = 0;
@@ -281,9 +339,19 @@ impl<'q> SingleLayer<'q> {
                     let reach = options.near_field_edges
                         * other.geometry.mean_edge.max(surf.geometry.mean_edge);
                     let bounds = FaceBounds::new(other);
+                    let point_sources = &coupling_sources[t];
                     let results: Vec<(Vec<Block>, usize)> = (0..surf.positions.len())
                         .into_par_iter()
-                        .map(|i| near_blocks(surf.positions[i], other, &bounds, reach, refine))
+                        .map(|i| {
+                            near_blocks(
+                                surf.positions[i],
+                                other,
+                                point_sources,
+                                &bounds,
+                                reach,
+                                refine,
+                            )
+                        })
                         .collect();
                     for (i, (list, count)) in results.into_iter().enumerate() {
                         near_pairs += count;
@@ -305,6 +373,8 @@ impl<'q> SingleLayer<'q> {
             precision: options.precision,
             near_pairs,
             surface_points: surfaces.iter().map(|s| s.positions.to_vec()).collect(),
+            coupling_sources,
+            sources_seen_by,
             far: None,
         }
     }
@@ -359,7 +429,7 @@ impl<'q> SingleLayer<'q> {
             for (t, ht) in hierarchies.iter().enumerate() {
                 if s != t {
                     worst = worst.max(ht.coupling_error(
-                        &self.surface_points[t],
+                        &self.coupling_sources[t],
                         &forces[self.range(t)],
                         &self.surface_points[s],
                     ));
@@ -369,20 +439,33 @@ impl<'q> SingleLayer<'q> {
         Some(worst)
     }
 
-    /// The point-rule part `Σ_{j≠i} G(x_i − x_j) F_j` at every vertex: one sum over all
-    /// pairs, or with the far coupling per-membrane sums plus the coarse cross terms.
+    /// The point-rule part `Σ_{j≠i} G(x_i − y_j) F_j` at every vertex (`y_j` the vertex on
+    /// the target's own membrane, the coupling source on another): one sum over all pairs
+    /// (per target membrane when there are several), or with the far coupling
+    /// per-membrane sums plus the coarse cross terms.
     fn point_sum(&self, forces: &[Vec3]) -> Vec<Vec3> {
         let groups: Vec<_> = (0..self.offsets.len() - 1).map(|s| self.range(s)).collect();
         let Some(hierarchies) = self.far else {
             let f = Soa::from_vec3(forces);
-            let mut u = Soa::zeros(self.len());
-            match self.precision {
-                SumPrecision::F64 => stokeslet_sum(&self.points, &self.points, &f, &mut u),
-                SumPrecision::Mixed => {
-                    stokeslet_sum_mixed(&self.points, &self.points, &f, &groups, &mut u)
+            let sum = |targets: &Soa, sources: &Soa| {
+                let mut u = Soa::zeros(targets.len());
+                match self.precision {
+                    SumPrecision::F64 => stokeslet_sum(targets, sources, &f, &mut u),
+                    SumPrecision::Mixed => {
+                        stokeslet_sum_mixed(targets, sources, &f, &groups, &mut u)
+                    }
                 }
+                u.to_vec3()
+            };
+            if self.sources_seen_by.is_empty() {
+                return sum(&self.points, &self.points);
             }
-            return u.to_vec3();
+            return self
+                .sources_seen_by
+                .iter()
+                .enumerate()
+                .flat_map(|(s, sources)| sum(&Soa::from_vec3(&self.surface_points[s]), sources))
+                .collect();
         };
         let mut out = Vec::with_capacity(self.len());
         for (s, range) in groups.iter().enumerate() {
@@ -399,7 +482,7 @@ impl<'q> SingleLayer<'q> {
             for (t, other) in groups.iter().enumerate() {
                 if t != s {
                     let cross = hierarchies[t].coupling(
-                        &self.surface_points[t],
+                        &self.coupling_sources[t],
                         &forces[other.clone()],
                         &self.surface_points[s],
                         1,
@@ -632,10 +715,12 @@ fn merge_blocks(into: &mut Vec<(usize, Matrix3<f64>)>, from: Vec<(usize, Matrix3
 }
 
 /// Near-singular corrections for a target at `x` from the triangles of `other` closer
-/// than `reach`; returns local source indices and the number of triangles treated.
+/// than `reach` (`point_sources`: where the point rule puts `other`'s nodal forces);
+/// returns local source indices and the number of triangles treated.
 fn near_blocks(
     x: Vec3,
     other: &SurfaceRef,
+    point_sources: &[Vec3],
     bounds: &FaceBounds,
     reach: f64,
     refine: Subdivision,
@@ -650,7 +735,7 @@ fn near_blocks(
         if (x - c).norm_squared() > lim * lim {
             continue;
         }
-        if face_block(x, other, f, reach, refine, &mut out) {
+        if face_block(x, other, point_sources, f, reach, refine, &mut out) {
             count += 1;
         }
     }
@@ -711,7 +796,15 @@ fn own_near_blocks(
     faces.dedup();
     let mut out = Vec::new();
     for f in faces {
-        face_block(surf.positions[i], surf, f, reach, refine, &mut out);
+        face_block(
+            surf.positions[i],
+            surf,
+            surf.positions,
+            f,
+            reach,
+            refine,
+            &mut out,
+        );
     }
     out
 }
@@ -736,10 +829,11 @@ impl Subdivision {
 /// Adds to `out` the near-singular correction of triangle `f` of `surf` for a target at
 /// `x`, if the triangle is within `reach`; returns whether it was. The triangle is
 /// integrated by [`adaptive_face`] (refined as `refine` says), the point rule's share of
-/// it subtracted.
+/// it (a third of its area at each corner's `point_sources` entry) subtracted.
 fn face_block(
     x: Vec3,
     surf: &SurfaceRef,
+    point_sources: &[Vec3],
     f: usize,
     reach: f64,
     refine: Subdivision,
@@ -767,7 +861,8 @@ fn face_block(
     for v in 0..3 {
         blocks.push((
             face[v],
-            (w[v] * af - stokeslet(x - c[v]) * (af / 3.0)) / surf.geometry.vertex_areas[face[v]],
+            (w[v] * af - stokeslet(x - point_sources[face[v]]) * (af / 3.0))
+                / surf.geometry.vertex_areas[face[v]],
         ));
     }
     merge_blocks(out, blocks);
