@@ -197,10 +197,11 @@ impl Moments {
 /// the barycentric dual area. The tangential part is the flat one-ring's hat centroid;
 /// the normal part replaces the chords' sagitta by the smooth patch's depth below its
 /// tangent plane, `H |t|² / 2` for isotropic curvature. A nodal force `F_j ≈ ∫ f φ_j dA`
-/// placed at `x̃_j` has the first moment of the force density it stands for; placed at
-/// the vertex, its far field is off by `∇G · F_j (c_j − x_j)`, which is first order in
-/// the edge length once the membrane has carried its mesh round (the vertices then sit
-/// off their cells' centres by a fraction of an edge). Lengths in `a`.
+/// placed at `x̃_j` has the first moment of a force density constant over the hat's
+/// support; placed at the vertex, that moment is off by `F_j (c_j − x_j)`. Both are
+/// second order in the edge length (on the relaxed level-3 vesicle the tangential
+/// offset is 0.04 edges on average), and which placement is the more accurate depends
+/// on the forces (docs/solver-core.md). Lengths in `a`.
 pub fn hat_centroids(topology: &Topology, positions: &[Vec3], geometry: &Geometry) -> Vec<Vec3> {
     let n = positions.len();
     let mut first = vec![Vec3::zeros(); n];
@@ -223,13 +224,7 @@ pub fn hat_centroids(topology: &Topology, positions: &[Vec3], geometry: &Geometr
             let normal = geometry.vertex_normals[j];
             let offset = first[j] / a;
             let tangential = offset - normal * normal.dot(&offset);
-            let normal_part = -curvature[j] * (second[j] / (4.0 * a * a));
-            match std::env::var("HC_MODE").ok().as_deref() {
-                Some("1") => positions[j] + tangential,
-                Some("2") => positions[j] + normal_part,
-                Some("3") => positions[j] + offset,
-                _ => positions[j] + tangential + normal_part,
-            }
+            positions[j] + tangential - curvature[j] * (second[j] / (4.0 * a * a))
         })
         .collect()
 }

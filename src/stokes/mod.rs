@@ -80,9 +80,9 @@ pub struct QuadratureOptions {
 /// Source points of the point rule between different membranes (a membrane's own sum
 /// always uses its vertices, which its singular corrections are built around). Measured
 /// in docs/solver-core.md: on smooth tractions and uniform tension of fresh meshes the
-/// vertices are 1.3–2× more accurate; on the relaxed vesicle's own forces the hat
-/// centroids bring level 3 within 0.02 % of level 4 in the velocity induced 2.5 a away
-/// (0.8 % at the vertices) and within 0.3 % in Δy at y0 = 1.5 a (3 %).
+/// vertices are 1.3–2× more accurate; on the relaxed vesicle's own forces neither
+/// placement is better at every probe (examples/coupling_points); Δy at y0 = 1.5 a has
+/// level 3 within 0.3 % of level 4 with the hat centroids, 2.8 % with the vertices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum CouplingPoints {
     /// Each nodal force at its vertex.
