@@ -207,6 +207,7 @@ pub fn hat_centroids(topology: &Topology, positions: &[Vec3], geometry: &Geometr
     let mut first = vec![Vec3::zeros(); n];
     let mut second = vec![0.0; n];
     let mut curvature = vec![Vec3::zeros(); n];
+    weighted_area_gradient(topology, positions, &vec![1.0; n], &mut curvature);
     for (f, face) in topology.faces.iter().enumerate() {
         let area = geometry.face_areas[f];
         for k in 0..3 {
@@ -215,7 +216,6 @@ pub fn hat_centroids(topology: &Topology, positions: &[Vec3], geometry: &Geometr
             let eb = positions[face[(k + 2) % 3]] - positions[j];
             first[j] += (ea + eb) * (area / 12.0);
             second[j] += area * (ea.norm_squared() + ea.dot(&eb) + eb.norm_squared()) / 30.0;
-            curvature[j] += geometry.face_area_gradients[f][k];
         }
     }
     (0..n)

@@ -231,7 +231,8 @@ pub struct SingleLayer<'q> {
     pub near_pairs: usize,
     /// Each membrane's vertices, for the per-membrane sums of the far coupling.
     surface_points: Vec<Vec<Vec3>>,
-    /// Each membrane's source points as other membranes see it ([`CouplingPoints`]).
+    /// With hat-centroid coupling, each membrane's source points as other membranes see
+    /// it; empty with the vertices (then [`SingleLayer::coupling_source`] gives them).
     coupling_sources: Vec<Vec<Vec3>>,
     /// With hat-centroid coupling and more than one membrane: per target membrane `s`,
     /// the sources of its point sum (its own vertices, the other membranes' coupling
@@ -298,16 +299,19 @@ impl<'q> SingleLayer<'q> {
         }
         // with the vertices everywhere one sum over all pairs serves every membrane
         let shifted = options.coupling_points == CouplingPoints::HatCentroid && surfaces.len() > 1;
-        let coupling_sources: Vec<Vec<Vec3>> = surfaces
-            .iter()
-            .map(|s| {
-                if shifted {
-                    hat_centroids(s.topology, s.positions, s.geometry)
-                } else {
-                    s.positions.to_vec()
-                }
-            })
-            .collect();
+        let coupling_sources: Vec<Vec<Vec3>> = if shifted {
+            surfaces
+                .iter()
+                .map(|s| hat_centroids(s.topology, s.positions, s.geometry))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let source_of = |t: usize| -> &[Vec3] {
+            coupling_sources
+                .get(t)
+                .map_or(surfaces[t].positions, |c| c.as_slice())
+        };
         let sources_seen_by: Vec<Soa> = if shifted {
             (0..surfaces.len())
                 .map(|s| {
@@ -316,7 +320,7 @@ impl<'q> SingleLayer<'q> {
                             if t == s {
                                 surfaces[t].positions.iter()
                             } else {
-                                coupling_sources[t].iter()
+                                source_of(t).iter()
                             }
                         })
                         .copied()
@@ -339,7 +343,7 @@ impl<'q> SingleLayer<'q> {
                     let reach = options.near_field_edges
                         * other.geometry.mean_edge.max(surf.geometry.mean_edge);
                     let bounds = FaceBounds::new(other);
-                    let point_sources = &coupling_sources[t];
+                    let point_sources = source_of(t);
                     let results: Vec<(Vec<Block>, usize)> = (0..surf.positions.len())
                         .into_par_iter()
                         .map(|i| {
@@ -377,6 +381,13 @@ impl<'q> SingleLayer<'q> {
             sources_seen_by,
             far: None,
         }
+    }
+
+    /// Where membrane `t`'s nodal forces act on the other membranes ([`CouplingPoints`]).
+    fn coupling_source(&self, t: usize) -> &[Vec3] {
+        self.coupling_sources
+            .get(t)
+            .map_or(&self.surface_points[t], |c| c)
     }
 
     /// Total number of vertices over all surfaces.
@@ -429,7 +440,7 @@ impl<'q> SingleLayer<'q> {
             for (t, ht) in hierarchies.iter().enumerate() {
                 if s != t {
                     worst = worst.max(ht.coupling_error(
-                        &self.coupling_sources[t],
+                        self.coupling_source(t),
                         &forces[self.range(t)],
                         &self.surface_points[s],
                     ));
@@ -482,7 +493,7 @@ impl<'q> SingleLayer<'q> {
             for (t, other) in groups.iter().enumerate() {
                 if t != s {
                     let cross = hierarchies[t].coupling(
-                        &self.coupling_sources[t],
+                        self.coupling_source(t),
                         &forces[other.clone()],
                         &self.surface_points[s],
                         1,
