@@ -211,6 +211,17 @@ fn self_row(
     b
 }
 
+/// Where membrane `t`'s nodal forces act on the other membranes: its hat centroids when
+/// they were computed (`hat_centroids[t]`, [`CouplingPoints::HatCentroid`]), else its
+/// `vertices`.
+fn coupling_source_of<'a>(
+    hat_centroids: &'a [Vec<Vec3>],
+    t: usize,
+    vertices: &'a [Vec3],
+) -> &'a [Vec3] {
+    hat_centroids.get(t).map_or(vertices, Vec::as_slice)
+}
+
 /// Matrix-free single-layer operator over all membranes of a scene (global vertex
 /// numbering: surface `s` occupies `offsets[s]..offsets[s + 1]`).
 pub struct SingleLayer<'q> {
@@ -307,11 +318,7 @@ impl<'q> SingleLayer<'q> {
         } else {
             Vec::new()
         };
-        let source_of = |t: usize| -> &[Vec3] {
-            coupling_sources
-                .get(t)
-                .map_or(surfaces[t].positions, |c| c.as_slice())
-        };
+        let source_of = |t: usize| coupling_source_of(&coupling_sources, t, surfaces[t].positions);
         let sources_seen_by: Vec<Soa> = if shifted {
             (0..surfaces.len())
                 .map(|s| {
@@ -385,9 +392,7 @@ impl<'q> SingleLayer<'q> {
 
     /// Where membrane `t`'s nodal forces act on the other membranes ([`CouplingPoints`]).
     fn coupling_source(&self, t: usize) -> &[Vec3] {
-        self.coupling_sources
-            .get(t)
-            .map_or(&self.surface_points[t], |c| c)
+        coupling_source_of(&self.coupling_sources, t, &self.surface_points[t])
     }
 
     /// Total number of vertices over all surfaces.
