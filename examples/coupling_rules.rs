@@ -13,7 +13,7 @@
 //! rule everywhere, 3 the solver's default, 1000 the adaptive rule on every triangle.
 use anyhow::Result;
 use nalgebra::Matrix3;
-use vesipair::geometry::Geometry;
+use vesipair::mesh::geometry::Geometry;
 use vesipair::mesh::{icosphere, Vec3};
 use vesipair::stokes::{QuadratureOptions, SingleLayer, SurfaceRef};
 

@@ -11,9 +11,9 @@
 //! the pair stage's wall time and its ratio to the budget-0 run of the same y0 (measured
 //! one after the other in this process), Δy and its difference from the budget-0 run.
 use anyhow::{bail, Context, Result};
-use vesipair::cache;
-use vesipair::run::{run_pair, PairStart};
-use vesipair::scene::Scene;
+use vesipair::config::Scene;
+use vesipair::protocol::cache;
+use vesipair::protocol::{run_pair, PairStart};
 use vesipair::sim::Silent;
 
 const BUDGETS: [f64; 3] = [0.0, 1e-5, 1e-4];
@@ -28,7 +28,7 @@ struct Row {
 }
 
 fn main() -> Result<()> {
-    let mut out = String::from("docs/far_coupling");
+    let mut out = String::from("docs/results/far_coupling");
     let mut offsets = vec![0.1, 0.5, 1.0, 3.0];
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {

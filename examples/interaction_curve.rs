@@ -9,12 +9,12 @@
 
 use anyhow::{Context, Result};
 use std::io::Write;
-use vesipair::cache;
+use vesipair::config::Scene;
+use vesipair::log::writer::{summary_record, Recorder};
 use vesipair::mesh::Vec3;
 use vesipair::plot::{Chart, Series};
-use vesipair::record::{summary_record, Recorder};
-use vesipair::run::{check_no_overlap, place_pair, run_pair, PairStart, PairSummary};
-use vesipair::scene::Scene;
+use vesipair::protocol::cache;
+use vesipair::protocol::{check_no_overlap, place_pair, run_pair, PairStart, PairSummary};
 
 use vesipair::sim::Silent;
 
@@ -24,7 +24,7 @@ fn law(y: f64, xi: f64) -> f64 {
 }
 
 fn main() -> Result<()> {
-    let mut out = String::from("docs/interaction_curve_ca50");
+    let mut out = String::from("docs/results/interaction_curve_ca50");
     let mut sets: Vec<String> = Vec::new();
     let mut logs: Option<std::path::PathBuf> = None;
     let mut values: Vec<f64> = vec![0.25, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0];
@@ -76,8 +76,8 @@ fn main() -> Result<()> {
                 let mut recorder = Recorder::start_run(&path, &scene, &start)?;
                 let r = run_pair(&scene, start, &mut recorder, &|| true);
                 let summary = match &r {
-                    Ok(s) => summary_record("complete", Some(s)),
-                    Err(_) => summary_record("failed", None),
+                    Ok(s) => summary_record(vesipair::log::format::RunStatus::Complete, Some(s)),
+                    Err(_) => summary_record(vesipair::log::format::RunStatus::Failed, None),
                 };
                 recorder
                     .finish(None, summary)

@@ -16,10 +16,10 @@
 //! is listed with its error and left out of the spread. Writes `OUT.csv` and `OUT.svg`
 //! (spread of Δy against y0 per level).
 use anyhow::{bail, Context, Result};
-use vesipair::cache;
+use vesipair::config::Scene;
 use vesipair::plot::{Chart, Series};
-use vesipair::run::{run_pair, PairStart, PairSummary};
-use vesipair::scene::Scene;
+use vesipair::protocol::cache;
+use vesipair::protocol::{run_pair, PairStart, PairSummary};
 use vesipair::sim::Silent;
 
 const RANGES: [f64; 3] = [0.5, 1.0, 2.0];
@@ -50,7 +50,7 @@ fn list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>> {
 }
 
 fn main() -> Result<()> {
-    let mut out = String::from("docs/near_contact");
+    let mut out = String::from("docs/results/near_contact");
     let mut levels: Vec<u32> = vec![2, 3];
     let mut offsets: Vec<f64> = vec![0.1, 0.25, 0.5, 1.0, 1.5];
     let mut half_length = 5.0_f64;

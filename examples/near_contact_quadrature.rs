@@ -29,13 +29,14 @@
 use anyhow::{bail, Context, Result};
 use std::cell::{Cell, RefCell};
 use std::time::Instant;
-use vesipair::cache;
-use vesipair::geometry::Geometry;
+use vesipair::config::Scene;
+use vesipair::membrane::forces::membrane_forces;
+use vesipair::mesh::geometry::Geometry;
 use vesipair::mesh::{icosphere, Mesh, Vec3};
 use vesipair::plot::{Chart, Series};
-use vesipair::run::{run_pair, step_params, PairStart};
-use vesipair::scene::Scene;
-use vesipair::sim::{membrane_forces, Observer, ObserverError, State, StepReport};
+use vesipair::protocol::cache;
+use vesipair::protocol::{run_pair, step_params, PairStart};
+use vesipair::sim::{Observer, ObserverError, State, StepReport};
 use vesipair::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 
 /// (ratio, depth) of the rules compared; the first is the solver's default.
@@ -253,7 +254,7 @@ fn closest_approach(y0: f64, csv: &mut String) -> Result<()> {
     let mut observer = &closest;
     let stop = || !closest.done.get();
     match run_pair(&scene, PairStart::fresh(state), &mut observer, &stop) {
-        Ok(_) | Err(vesipair::run::RunError::Interrupted { .. }) => {}
+        Ok(_) | Err(vesipair::protocol::RunError::Interrupted { .. }) => {}
         Err(e) => return Err(e).context(format!("the passage at y0 = {y0}")),
     }
     let Some((gap, state)) = closest.best.into_inner() else {
@@ -382,7 +383,7 @@ fn passages(y0: f64, runs: &mut String) -> Result<()> {
 }
 
 fn main() -> Result<()> {
-    let mut out = String::from("docs/near_contact_quadrature");
+    let mut out = String::from("docs/results/near_contact_quadrature");
     let mut with_runs = true;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {

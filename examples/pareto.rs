@@ -18,10 +18,10 @@
 //! choice marked). `--keep` takes the configurations not named by `--only` (the reference
 //! included) from the existing `OUT.csv` instead of dropping them.
 use anyhow::{bail, Context, Result};
-use vesipair::cache;
+use vesipair::config::Scene;
 use vesipair::plot::{Chart, Series};
-use vesipair::run::{run_pair, PairStart};
-use vesipair::scene::Scene;
+use vesipair::protocol::cache;
+use vesipair::protocol::{run_pair, PairStart};
 use vesipair::sim::Silent;
 
 struct Config {
@@ -225,7 +225,7 @@ fn parse_row(line: &str) -> Result<Outcome> {
 }
 
 fn main() -> Result<()> {
-    let mut out = String::from("docs/pareto");
+    let mut out = String::from("docs/results/pareto");
     let mut only: Option<Vec<String>> = None;
     let mut keep = false;
     let mut args = std::env::args().skip(1);

@@ -15,9 +15,9 @@
 //! (log dt_max against log h, with the line `C h³` through the finest level).
 use anyhow::{bail, Context, Result};
 use std::time::Instant;
+use vesipair::config::Scene;
 use vesipair::plot::{Chart, Series};
-use vesipair::run::{initial_vesicle, step_params};
-use vesipair::scene::Scene;
+use vesipair::protocol::{initial_vesicle, step_params};
 use vesipair::sim::{Simulation, State};
 
 /// One trial: `Ok(true)` if `steps` steps at `dt` pass the guard.
@@ -60,7 +60,7 @@ fn main() -> Result<()> {
     let mut levels = vec![2u32, 3];
     let mut integrators = vec!["euler".to_string(), "ab2".to_string()];
     let mut steps = 300u64;
-    let mut out = String::from("docs/stability_map");
+    let mut out = String::from("docs/results/stability_map");
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {

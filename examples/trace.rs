@@ -3,9 +3,9 @@
 //!
 //! cargo run --release --example trace -- [--every N] [--set key=value]...
 use anyhow::{Context, Result};
-use vesipair::cache;
-use vesipair::run::{run_pair, PairStart};
-use vesipair::scene::Scene;
+use vesipair::config::Scene;
+use vesipair::protocol::cache;
+use vesipair::protocol::{run_pair, PairStart};
 
 use vesipair::sim::{Observer, ObserverError, State, StepReport};
 
@@ -20,7 +20,8 @@ impl Observer for Trace {
                 .vesicles
                 .iter()
                 .map(|v| {
-                    vesipair::geometry::min_angle(&v.mesh.topology, &v.mesh.positions).to_degrees()
+                    vesipair::mesh::geometry::min_angle(&v.mesh.topology, &v.mesh.positions)
+                        .to_degrees()
                 })
                 .fold(180.0, f64::min);
             println!(

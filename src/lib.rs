@@ -9,24 +9,23 @@
 //! time `η a³/κ`; the capillary number `Ca = η γ̇ a³/κ` is the shear rate. The imposed
 //! flow is `v∞ = Ca · y e_x` (flow x, gradient y, vorticity z).
 //!
-//! Data flow: [`scene`] → [`run`] (parameters, initial shapes) → [`sim`] (time steps,
-//! observers) built on [`mesh`], [`geometry`], [`bending`], [`stokes`], [`tension`].
+//! Layers, lowest first; each imports only the layers below it (docs/ARCHITECTURE.md,
+//! checked by `tests/layers.rs`):
+//! [`mesh`], [`krylov`], [`flow`], [`lattice`], [`plot`] → [`stokes`] → [`membrane`] →
+//! [`sim`], [`analysis`] → [`config`] → [`protocol`] → [`log`] → [`sweep`].
 // Index loops over the three corners of a triangle read better than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
 pub mod analysis;
-pub mod bending;
-pub mod cache;
-pub mod geometry;
+pub mod config;
+pub mod flow;
 pub mod krylov;
+pub mod lattice;
+pub mod log;
+pub mod membrane;
 pub mod mesh;
 pub mod plot;
-pub mod proto;
-pub mod record;
-pub mod replay;
-pub mod run;
-pub mod scene;
+pub mod protocol;
 pub mod sim;
 pub mod stokes;
 pub mod sweep;
-pub mod tension;

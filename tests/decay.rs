@@ -1,11 +1,12 @@
 //! Bending relaxation of a near-sphere under local inextensibility (physics.md §5):
 //! r = 1 + ε Y_l decays at ω_l = (l−1)l(l+1)(l+2)[l(l+1) + σ̄] / ((2l+1)(2l²+2l−1)).
 //! This pins the signs of the bending and tension forces together.
-use vesipair::bending::BendingScheme;
+use vesipair::membrane::bending::BendingScheme;
+use vesipair::membrane::tension::TensionOptions;
+use vesipair::membrane::Vesicle;
 use vesipair::mesh::icosphere;
-use vesipair::sim::{Guard, Simulation, State, StepParams, Vesicle};
+use vesipair::sim::{Guard, Simulation, State, StepParams};
 use vesipair::stokes::QuadratureOptions;
-use vesipair::tension::TensionOptions;
 
 fn zonal(l: usize, z: f64) -> f64 {
     match l {

@@ -5,11 +5,11 @@ use crate::common::Dir;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use vesipair::proto::v1;
-use vesipair::record::topics;
-use vesipair::replay::resume::resume_point;
-use vesipair::replay::{Log, Selection};
-use vesipair::run::PairSummary;
+use vesipair::log::format::topics;
+use vesipair::log::proto::v1;
+use vesipair::log::reader::{Log, Selection};
+use vesipair::log::resume::resume_point;
+use vesipair::protocol::PairSummary;
 
 /// A level-2 pair over x = −3 … −1 a: about 600 steps, a few seconds.
 const SCENE: [&str; 10] = [

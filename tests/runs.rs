@@ -1,11 +1,11 @@
 //! Whole-run behaviour on coarse meshes: determinism, the blow-up guard, relaxation,
 //! the command line's handling of bad input.
 use std::process::Command;
+use vesipair::config::Scene;
 use vesipair::mesh::Vec3;
-use vesipair::run::{
+use vesipair::protocol::{
     initial_vesicle, place_pair, relax_settings, run_pair, step_params, PairStart, RunError,
 };
-use vesipair::scene::Scene;
 use vesipair::sim::relax::relax;
 use vesipair::sim::{Silent, SimError, Simulation};
 

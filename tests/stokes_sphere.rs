@@ -192,13 +192,13 @@ fn vector_spherical_harmonic_responses() {
 /// `j` carries the nodal force `force(j, geometry of the copy)`.
 fn velocity_from_shifted_sphere(
     shift: Vec3,
-    force: impl Fn(usize, &vesipair::geometry::Geometry) -> Vec3,
+    force: impl Fn(usize, &vesipair::mesh::geometry::Geometry) -> Vec3,
     options: &QuadratureOptions,
 ) -> Vec<Vec3> {
     let (m, g) = sphere(3);
     let n = m.n_vertices();
     let pos_b: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
-    let g_b = vesipair::geometry::Geometry::new(&m.topology, &pos_b);
+    let g_b = vesipair::mesh::geometry::Geometry::new(&m.topology, &pos_b);
     let surfaces = [
         SurfaceRef {
             topology: &m.topology,
@@ -278,7 +278,7 @@ fn the_near_singular_rule_converges_with_its_subdivision_ratio() {
             max_subdivision: depth,
             ..Default::default()
         };
-        let force = |j: usize, g_b: &vesipair::geometry::Geometry| {
+        let force = |j: usize, g_b: &vesipair::mesh::geometry::Geometry| {
             let cos_theta = m.positions[j].x;
             (traction + g_b.vertex_normals[j] * (3.0 * cos_theta)) * g_b.vertex_areas[j]
         };
@@ -393,7 +393,7 @@ fn the_local_part_reproduces_the_operator_on_mesh_scale_forces() {
 /// solver's error budget uses) stays within a factor 3 of the measured error.
 #[test]
 fn the_far_coupling_and_its_error_estimate_against_the_full_sum() {
-    use vesipair::bending::{Bending, BendingScheme};
+    use vesipair::membrane::bending::{Bending, BendingScheme};
     use vesipair::stokes::far::Hierarchy;
     let m = vesipair::mesh::ellipsoid(3, [1.2, 0.9, 0.9]).expect("mesh");
     let n = m.n_vertices();
@@ -418,8 +418,8 @@ fn the_far_coupling_and_its_error_estimate_against_the_full_sum() {
             .collect();
         let fb: Vec<Vec3> = f.iter().map(|p| Vec3::new(-p.y, p.x, p.z)).collect();
         let forces: Vec<Vec3> = f.iter().chain(fb.iter()).copied().collect();
-        let ga = vesipair::geometry::Geometry::new(&m.topology, &pa);
-        let gb = vesipair::geometry::Geometry::new(&m.topology, &pb);
+        let ga = vesipair::mesh::geometry::Geometry::new(&m.topology, &pa);
+        let gb = vesipair::mesh::geometry::Geometry::new(&m.topology, &pb);
         let surfaces = [
             SurfaceRef {
                 topology: &m.topology,
@@ -598,7 +598,8 @@ fn the_coupling_converges_to_the_exterior_field_of_a_sphere() {
                     let (s, c) = (twist * p.z).sin_cos();
                     *p = Vec3::new(c * p.x - s * p.y, s * p.x + c * p.y, p.z);
                 }
-                let g = vesipair::geometry::Geometry::new(&source.topology, &source.positions);
+                let g =
+                    vesipair::mesh::geometry::Geometry::new(&source.topology, &source.positions);
                 let traction = |y: Vec3| strain * y;
                 let mut forces = vec![Vec3::zeros(); n];
                 match kind {

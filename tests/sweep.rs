@@ -8,8 +8,8 @@ use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime};
-use vesipair::replay::resume::resume_point;
-use vesipair::replay::Log;
+use vesipair::log::reader::Log;
+use vesipair::log::resume::resume_point;
 use vesipair::sweep::Manifest;
 
 const LATTICE: [&str; 20] = [

@@ -12,11 +12,11 @@ use clap::Parser;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use vesipair::analysis::area::{advected_face_area_changes, face_area_stats, FaceAreaStats};
+use vesipair::log::format::topics;
+use vesipair::log::proto::v1;
+use vesipair::log::reader::Selection;
 use vesipair::mesh::Vec3;
 use vesipair::plot::{Chart, Series};
-use vesipair::proto::v1;
-use vesipair::record::topics;
-use vesipair::replay::Selection;
 
 /// Area conservation of a recorded run (the appendix figures of Gires et al. 2014).
 ///

@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result};
 use std::path::Path;
-use vesipair::replay::Log;
+use vesipair::log::reader::Log;
 
 /// Restores the default SIGPIPE action, so that output piped into `head` ends the tool
 /// quietly instead of a panic in `println!`.
@@ -67,8 +67,8 @@ pub fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 /// every `/pair` message.
 pub fn pair_samples(log: &Log) -> Result<Vec<vesipair::analysis::displacement::PairSample>> {
     use vesipair::analysis::displacement::PairSample;
-    use vesipair::proto::v1;
-    use vesipair::record::topics;
+    use vesipair::log::format::topics;
+    use vesipair::log::proto::v1;
     let info = run_info(log)?;
     let r = info.r12_initial.unwrap_or_default();
     let mut out = vec![PairSample {
@@ -91,9 +91,9 @@ pub fn pair_samples(log: &Log) -> Result<Vec<vesipair::analysis::displacement::P
 }
 
 /// The run's `/run` record.
-pub fn run_info(log: &Log) -> Result<vesipair::proto::v1::RunInfo> {
-    use vesipair::proto::v1;
-    use vesipair::record::topics;
+pub fn run_info(log: &Log) -> Result<vesipair::log::proto::v1::RunInfo> {
+    use vesipair::log::format::topics;
+    use vesipair::log::proto::v1;
     log.require::<v1::RunInfo>(topics::RUN)?
         .pop()
         .map(|f| f.message)

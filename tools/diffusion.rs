@@ -275,7 +275,7 @@ fn read_delta(path: &std::path::Path) -> Result<((f64, f64), bool)> {
 
 /// Why a readable log gives no displacement: its summary status.
 fn status_note(path: &std::path::Path) -> String {
-    let status = vesipair::replay::Log::open(path)
+    let status = vesipair::log::reader::Log::open(path)
         .ok()
         .and_then(|l| l.metadata("summary").and_then(|m| m.get("status")).cloned());
     match status {

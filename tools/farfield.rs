@@ -268,18 +268,18 @@ fn main() -> Result<()> {
 /// dipole of its membrane forces, averaged over up to `states` recorded states (evenly
 /// spread) at which |R12| ≥ `min_distance`, and the number of states used.
 fn stresslet_constants(
-    log: &vesipair::replay::Log,
+    log: &vesipair::log::reader::Log,
     min_distance: f64,
     states: usize,
 ) -> Result<Vec<([f64; 4], usize)>> {
     use std::collections::BTreeSet;
+    use vesipair::log::format::topics;
+    use vesipair::log::proto::v1;
+    use vesipair::log::reader::Selection;
     use vesipair::mesh::{Topology, Vec3};
-    use vesipair::proto::v1;
-    use vesipair::record::topics;
-    use vesipair::replay::Selection;
     let info = common::run_info(log)?;
-    let scene = vesipair::scene::Scene::from_toml_str(&info.scene_toml, &[])?;
-    let scheme = vesipair::run::step_params(&scene).bending;
+    let scene = vesipair::config::Scene::from_toml_str(&info.scene_toml, &[])?;
+    let scheme = vesipair::protocol::step_params(&scene).bending;
     let far: BTreeSet<u64> = common::pair_samples(log)?
         .iter()
         .filter(|s| (s.r12[0].powi(2) + s.r12[1].powi(2) + s.r12[2].powi(2)).sqrt() >= min_distance)
@@ -322,8 +322,12 @@ fn stresslet_constants(
                 .chunks_exact(3)
                 .map(|p| Vec3::new(p[0], p[1], p[2]))
                 .collect();
-            let forces =
-                vesipair::sim::membrane_forces(&topology, &positions, &f.message.tension, scheme);
+            let forces = vesipair::membrane::forces::membrane_forces(
+                &topology,
+                &positions,
+                &f.message.tension,
+                scheme,
+            );
             let as_array = |v: &[Vec3]| v.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>();
             let t = constants_from_dipole(&force_dipole(&as_array(&positions), &as_array(&forces)));
             (0..4).for_each(|k| mean[k] += t[k] / used.len() as f64);

@@ -34,7 +34,7 @@
 //! [0,8]²), so it is reported for y_min = the smallest lattice y0, and only as an
 //! indication; the far-field law does not hold at small y0 anyway.
 
-use crate::sweep::Region;
+use crate::lattice::Region;
 use std::collections::BTreeMap;
 
 /// `3/(2π)`.

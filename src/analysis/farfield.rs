@@ -193,7 +193,7 @@ mod tests {
     #[test]
     fn dipole_of_a_rigid_sphere_in_strain() {
         let mesh = crate::mesh::icosphere(3).unwrap();
-        let g = crate::geometry::Geometry::new(&mesh.topology, &mesh.positions);
+        let g = crate::mesh::geometry::Geometry::new(&mesh.topology, &mesh.positions);
         let shear = 2.0;
         let (points, forces): (Vec<[f64; 3]>, Vec<[f64; 3]>) = mesh
             .positions

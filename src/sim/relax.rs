@@ -6,7 +6,7 @@
 //! less than `shape_tolerance` (relative).
 
 use super::{Observer, SimError, Simulation, State, StepParams, StepReport, Vesicle};
-use crate::geometry::{cross_section, inclination_and_moments};
+use crate::mesh::geometry::{cross_section, inclination_and_moments};
 
 /// When the relaxation counts as steady.
 #[derive(Debug, Clone)]

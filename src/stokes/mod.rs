@@ -24,7 +24,7 @@ pub mod kernel;
 pub mod mixed;
 pub mod quadrature;
 
-use crate::geometry::{hat_centroids, point_triangle_distance, Geometry};
+use crate::mesh::geometry::{hat_centroids, point_triangle_distance, Geometry};
 use crate::mesh::{Topology, Vec3};
 use far::Hierarchy;
 use kernel::{stokeslet_sum, Soa};
@@ -88,7 +88,7 @@ pub enum CouplingPoints {
     /// Each nodal force at its vertex.
     #[default]
     Vertex,
-    /// Each nodal force at its vertex's hat centroid ([`crate::geometry::hat_centroids`]):
+    /// Each nodal force at its vertex's hat centroid ([`crate::mesh::geometry::hat_centroids`]):
     /// the far field then has the first moment of a force density `F_j φ_j / A_j`.
     HatCentroid,
 }

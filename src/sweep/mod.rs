@@ -8,8 +8,8 @@
 //! This module is pure: the lattice of initial offsets over the paper's regions
 //! A = [0,2]², B = [0,4]² \ A, C = [0,8]² \ [0,4]², the trapezoid weights of each lattice
 //! node, the manifest that describes a sweep (serde), shards, and what to do with a point
-//! given the state of its log. [`runner`] runs the points as child processes; the
-//! `vesipair sweep` command ([`cli`]) ties them together, and `vesipair-diffusion`
+//! given the state of its log. The `vesipair sweep` command runs the points as child
+//! processes, and `vesipair-diffusion`
 //! integrates the recorded displacements (`analysis::diffusion`).
 //!
 //! ## Lattice
@@ -30,16 +30,20 @@
 //! `extent_near` (80a) for y0 ≤ `near_y` (0.1a) where the interaction lasts longer: the
 //! paper's choices.
 
-pub mod cli;
-pub mod runner;
-
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use crate::scene::{Scene, SceneError};
+use crate::config::{Scene, SceneError};
+pub use crate::lattice::{Rect, Region};
+
+impl From<crate::lattice::UnknownRegion> for SweepError {
+    fn from(e: crate::lattice::UnknownRegion) -> Self {
+        SweepError::UnknownRegion(e.0)
+    }
+}
 
 /// Version tag of the manifest format written by this code.
 pub const MANIFEST_FORMAT: &str = "vesipair-sweep/1";
@@ -110,96 +114,6 @@ pub enum SweepError {
         dir: PathBuf,
         differences: Vec<String>,
     },
-}
-
-/// One of the paper's integration regions (lengths in a).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub enum Region {
-    /// [0,2]².
-    A,
-    /// [0,4]² \ [0,2]².
-    B,
-    /// [0,8]² \ [0,4]².
-    C,
-}
-
-/// An axis-aligned rectangle `[y_lo, y_hi] × [z_lo, z_hi]` of initial offsets (a).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rect {
-    pub y: (f64, f64),
-    pub z: (f64, f64),
-}
-
-impl Region {
-    pub const ALL: [Region; 3] = [Region::A, Region::B, Region::C];
-
-    /// The rectangles whose union is the region.
-    pub fn rects(self) -> Vec<Rect> {
-        let r = |y0, y1, z0, z1| Rect {
-            y: (y0, y1),
-            z: (z0, z1),
-        };
-        match self {
-            Region::A => vec![r(0.0, 2.0, 0.0, 2.0)],
-            Region::B => vec![r(2.0, 4.0, 0.0, 4.0), r(0.0, 2.0, 2.0, 4.0)],
-            Region::C => vec![r(4.0, 8.0, 0.0, 8.0), r(0.0, 4.0, 4.0, 8.0)],
-        }
-    }
-
-    /// The region's area (a²): 4, 12, 48.
-    pub fn area(self) -> f64 {
-        self.rects()
-            .iter()
-            .map(|r| (r.y.1 - r.y.0) * (r.z.1 - r.z.0))
-            .sum()
-    }
-
-    /// The paper's Table 1 values `(f_y, f_z)` for the region (ν = 0.95, Ca = 50).
-    pub fn paper_values(self) -> (f64, f64) {
-        match self {
-            Region::A => (0.028, 0.002),
-            Region::B => (0.003, 0.004),
-            Region::C => (0.001, 0.005),
-        }
-    }
-
-    /// Default lattice spacing (a).
-    pub fn default_spacing(self) -> f64 {
-        match self {
-            Region::A => 0.5,
-            Region::B => 1.0,
-            Region::C => 2.0,
-        }
-    }
-
-    /// Whether `(y, z)` lies in the closed region.
-    pub fn contains(self, y: f64, z: f64) -> bool {
-        self.rects()
-            .iter()
-            .any(|r| y >= r.y.0 && y <= r.y.1 && z >= r.z.0 && z <= r.z.1)
-    }
-}
-
-impl fmt::Display for Region {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Region::A => "A",
-            Region::B => "B",
-            Region::C => "C",
-        })
-    }
-}
-
-impl FromStr for Region {
-    type Err = SweepError;
-    fn from_str(s: &str) -> Result<Region, SweepError> {
-        match s.trim() {
-            "A" | "a" => Ok(Region::A),
-            "B" | "b" => Ok(Region::B),
-            "C" | "c" => Ok(Region::C),
-            other => Err(SweepError::UnknownRegion(other.to_string())),
-        }
-    }
 }
 
 /// Parses `A,B` into regions (sorted, without repeats).

@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
-use vesipair::geometry::Geometry;
+use vesipair::mesh::geometry::Geometry;
 use vesipair::mesh::{icosphere, Mesh, Vec3};
 
 /// Unit sphere mesh of `level` with its geometry.

@@ -2,9 +2,7 @@
 //! or footer, e.g. after a crash), iterate typed frames per topic, select a step or time
 //! range through the chunk index, and decode any message generically (prost-reflect).
 
-pub mod resume;
-
-use crate::record::topics;
+use crate::log::format::topics;
 use mcap::read::Options;
 use prost_reflect::{DescriptorPool, DynamicMessage};
 use std::collections::{BTreeMap, HashMap};
@@ -190,6 +188,14 @@ impl Log {
             .map(|(_, m)| m)
     }
 
+    /// How the run ended: the `status` of the [`super::format::SUMMARY_RECORD`] (`None`
+    /// for a log that never got one, e.g. a killed run, or an unknown status).
+    pub fn status(&self) -> Option<super::format::RunStatus> {
+        self.metadata(super::format::SUMMARY_RECORD)
+            .and_then(|m| m.get(super::format::STATUS_KEY))
+            .and_then(|s| s.parse().ok())
+    }
+
     /// All metadata records, in file order.
     pub fn metadata_records(&self) -> &[(String, BTreeMap<String, String>)] {
         &self.metadata
@@ -226,7 +232,7 @@ impl Log {
                     Selection::All => true,
                     Selection::Steps(a, b) => (a..=b).contains(&u64::from(m.sequence)),
                     Selection::Times(a, b) => {
-                        let t = m.log_time as f64 * 1e-9;
+                        let t = super::format::sim_time(m.log_time);
                         t >= a - 0.5e-9 && t <= b + 0.5e-9
                     }
                 }
@@ -306,12 +312,12 @@ impl Log {
         match selection {
             Selection::All => (0, u64::MAX),
             Selection::Times(a, b) => (
-                crate::record::log_time(a).saturating_sub(1),
-                crate::record::log_time(b).saturating_add(1),
+                super::format::log_time(a).saturating_sub(1),
+                super::format::log_time(b).saturating_add(1),
             ),
             Selection::Steps(a, b) => {
                 let key = |k: &str| {
-                    self.metadata("run")
+                    self.metadata(super::format::RUN_RECORD)
                         .and_then(|m| m.get(k))
                         .and_then(|v| v.parse::<f64>().ok())
                         .filter(|dt| *dt > 0.0)
@@ -323,8 +329,8 @@ impl Log {
                 };
                 match (dt, smallest) {
                     (Some(dt), Some(smallest)) => (
-                        crate::record::log_time((a as f64 - 2.0) * smallest),
-                        crate::record::log_time((b as f64 + 2.0) * dt),
+                        super::format::log_time((a as f64 - 2.0) * smallest),
+                        super::format::log_time((b as f64 + 2.0) * dt),
                     ),
                     _ => (0, u64::MAX),
                 }
@@ -344,7 +350,7 @@ impl Log {
                 T::decode(f.data.as_slice())
                     .map(|message| Frame {
                         step: f.step,
-                        time: f.log_time as f64 * 1e-9,
+                        time: super::format::sim_time(f.log_time),
                         message,
                     })
                     .map_err(|e| ReplayError::Decode {
@@ -376,7 +382,7 @@ impl Log {
     pub fn topics(&self) -> Result<Vec<TopicSummary>, ReplayError> {
         let mut by: BTreeMap<String, TopicSummary> = BTreeMap::new();
         for f in self.raw(None, Selection::All)? {
-            let t = f.log_time as f64 * 1e-9;
+            let t = super::format::sim_time(f.log_time);
             let e = by.entry(f.topic.clone()).or_insert_with(|| TopicSummary {
                 topic: f.topic.clone(),
                 schema: f.schema.clone(),
@@ -487,6 +493,3 @@ impl Log {
         Ok(())
     }
 }
-
-#[cfg(test)]
-mod tests;

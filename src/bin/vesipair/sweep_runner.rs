@@ -7,8 +7,6 @@
 //! `points/<id>.json` (the summary of a completed run) and `points/<id>.failed` (the
 //! error of a failed run, so that it is not retried without `--retry-failed`).
 
-use super::{action, Action, Manifest, PointState, Shard, SweepError, SweepPoint, SCENE_FILE};
-use crate::replay::Log;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::{BTreeSet, VecDeque};
 use std::fmt;
@@ -16,6 +14,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
 use std::time::Instant;
+use vesipair::log::format::RunStatus;
+use vesipair::log::reader::Log;
+use vesipair::sweep::{
+    action, Action, Manifest, PointState, Shard, SweepError, SweepPoint, SCENE_FILE,
+};
 
 /// How to run a sweep.
 #[derive(Debug, Clone)]
@@ -121,9 +124,9 @@ pub fn point_state(dir: &Path, point: &SweepPoint) -> PointState {
         Ok(s) => s,
         Err(e) => return PointState::Unreadable(e),
     };
-    match status.as_deref() {
-        Some("complete") => PointState::Complete,
-        Some("failed") => PointState::Failed(
+    match status {
+        Some(RunStatus::Complete) => PointState::Complete,
+        Some(RunStatus::Failed) => PointState::Failed(
             failed_reason().unwrap_or_else(|| "the log's summary says failed".into()),
         ),
         _ => match failed_reason() {
@@ -135,12 +138,9 @@ pub fn point_state(dir: &Path, point: &SweepPoint) -> PointState {
 
 /// The `status` of the log's `summary` metadata record (complete, interrupted, failed;
 /// `None` for a log that never got one, e.g. a killed run), or why the log is unreadable.
-fn log_status(path: &Path) -> Result<Option<String>, String> {
+fn log_status(path: &Path) -> Result<Option<RunStatus>, String> {
     let log = Log::open(path).map_err(|e| e.to_string())?;
-    Ok(log
-        .metadata("summary")
-        .and_then(|m| m.get("status"))
-        .cloned())
+    Ok(log.status())
 }
 
 /// The last non-empty lines of a child's stderr (its error message).
@@ -271,7 +271,7 @@ fn run_point(opts: &RunOptions, point: &SweepPoint, act: Action) -> Outcome {
         // resumable
         PointState::Interrupted
             if out.status.code().is_none()
-                || log_status(&log).is_ok_and(|s| s.as_deref() == Some("interrupted")) =>
+                || log_status(&log).is_ok_and(|s| s == Some(RunStatus::Interrupted)) =>
         {
             Outcome::Interrupted
         }

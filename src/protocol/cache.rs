@@ -2,11 +2,12 @@
 //! on (`Scene::relax_key`). One JSON file per key; a corrupt or mismatched entry is
 //! treated as absent and recomputed.
 
+use crate::config::Scene;
+use crate::membrane::Vesicle;
 use crate::mesh::{icosphere, MeshError, Vec3};
-use crate::run::{initial_vesicle, place_pair, relax_settings, step_params};
-use crate::scene::Scene;
+use crate::protocol::{initial_vesicle, place_pair, relax_settings, step_params};
 use crate::sim::relax::{relax, RelaxError, RelaxOutcome};
-use crate::sim::{Observer, Silent, State, Vesicle};
+use crate::sim::{Observer, Silent, State};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

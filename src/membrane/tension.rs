@@ -14,8 +14,8 @@
 //! The preconditioner is the exact LU factorisation of each membrane's self block of M,
 //! assembled in O(N²) and reused for many steps while shapes change slowly.
 
-use crate::geometry::Geometry;
 use crate::krylov::{dot, Hessenberg};
+use crate::mesh::geometry::Geometry;
 use crate::mesh::{Topology, Vec3};
 use crate::stokes::{SelfColumns, SingleLayer, SurfaceRef};
 use faer::linalg::solvers::Solve;

@@ -1,20 +1,24 @@
 //! Turning a validated scene into simulations: parameters, initial shapes, the pair set-up
 //! and the pair run loop with its summary. No file I/O here (see `cache` and `main`).
 
-use crate::bending::BendingScheme;
-use crate::geometry::cross_section;
-use crate::mesh::{prolate_vesicle, MeshError, Vec3};
-use crate::scene::{
+pub mod cache;
+
+use crate::config::{
     BendingSchemeName, ContactPolicy, CouplingPointsName, IntegratorName, KernelPrecisionName,
     Scene,
 };
+use crate::membrane::bending::BendingScheme;
+use crate::membrane::contact::overlapping;
+use crate::membrane::tension::TensionOptions;
+use crate::membrane::Vesicle;
+use crate::mesh::geometry::cross_section;
+use crate::mesh::{prolate_vesicle, MeshError, Vec3};
 use crate::sim::relax::RelaxSettings;
 use crate::sim::{
-    overlapping, Guard, ImplicitOptions, Integrator, Observer, ObserverError, SimError, Simulation,
-    State, StepParams, StepReport, Vesicle,
+    Guard, ImplicitOptions, Integrator, Observer, ObserverError, SimError, Simulation, State,
+    StepParams, StepReport,
 };
 use crate::stokes::{CouplingPoints, QuadratureOptions, SumPrecision};
-use crate::tension::TensionOptions;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 

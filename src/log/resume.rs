@@ -2,12 +2,13 @@
 //! run reset its solver caches and recorded every membrane), with the run statistics of
 //! the steps before it rebuilt from the log.
 
-use super::{Frame, Log, ReplayError, Selection};
+use super::reader::{Frame, Log, ReplayError, Selection};
+use crate::log::format::topics;
+use crate::log::proto::v1;
+use crate::membrane::Vesicle;
 use crate::mesh::{Mesh, Topology};
-use crate::proto::v1;
-use crate::record::topics;
-use crate::run::{PairStart, PairStats};
-use crate::sim::{State, StepReport, StepTimings, Vesicle};
+use crate::protocol::{PairStart, PairStats};
+use crate::sim::{State, StepReport, StepTimings};
 use prost::Message as _;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -52,7 +53,7 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
             step: f.step,
             detail: e.to_string(),
         };
-        let (step, time) = (f.step, f.log_time as f64 * 1e-9);
+        let (step, time) = (f.step, super::format::sim_time(f.log_time));
         let every = info.as_ref().map_or(1, |i| i.checkpoint_every.max(1));
         let result = if f.topic == topics::RUN {
             v1::RunInfo::decode(f.data.as_slice()).map(|m| info = Some(m))

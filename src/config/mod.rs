@@ -512,7 +512,7 @@ pub struct Scene {
 
 impl Scene {
     /// The default scene file, every key present and commented.
-    pub const DEFAULT_TOML: &'static str = include_str!("../scenes/default.toml");
+    pub const DEFAULT_TOML: &'static str = include_str!("../../scenes/default.toml");
 
     /// Parses a scene from TOML text, applies `key=value` overrides, then validates.
     pub fn from_toml_str(text: &str, overrides: &[String]) -> Result<Scene, SceneError> {

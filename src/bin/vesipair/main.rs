@@ -1,5 +1,8 @@
 //! The `vesipair` command line: relax one vesicle, run a pair, benchmark a step.
 
+mod sweep;
+mod sweep_runner;
+
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -7,17 +10,18 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use vesipair::cache;
+use vesipair::config::{KernelPrecisionName, Scene};
+use vesipair::log::format::{topics, RunStatus};
+use vesipair::log::proto::v1;
+use vesipair::log::reader::{Log, Selection};
+use vesipair::log::resume::resume_point;
+use vesipair::log::writer::{summary_record, LogLevel, Recorder, TensionColors};
 use vesipair::mesh::Vec3;
-use vesipair::proto::v1;
-use vesipair::record::{summary_record, topics, LogLevel, Recorder, TensionColors};
-use vesipair::replay::resume::resume_point;
-use vesipair::replay::{Log, Selection};
-use vesipair::run::{
+use vesipair::protocol::cache;
+use vesipair::protocol::{
     check_no_overlap, initial_vesicle, place_pair, run_pair, step_params, PairStart, PairSummary,
     RunError,
 };
-use vesipair::scene::{KernelPrecisionName, Scene};
 use vesipair::sim::relax::RelaxOutcome;
 use vesipair::sim::{Observer, ObserverError, Simulation, State, StepReport, StepTimings};
 use vesipair::stokes::kernel::{stokeslet_sum, Soa};
@@ -126,7 +130,7 @@ enum Command {
     /// Run a lattice of initial offsets (y0, z0) over the paper's regions A, B, C (lengths
     /// in a) for the self-diffusion integral; resumable, shardable (--shard K/N or a SLURM
     /// array). Evaluate with `vesipair-diffusion SWEEP_DIR`.
-    Sweep(vesipair::sweep::cli::SweepArgs),
+    Sweep(sweep::SweepArgs),
 }
 
 fn load_scene(args: &SceneArgs) -> Result<Scene> {
@@ -218,10 +222,10 @@ fn print_relaxed(index: usize, o: &RelaxOutcome) {
 
 /// `vesipair sweep`: runs the points as child processes of this executable; Ctrl-C
 /// reaches the children (their logs end as interrupted) and starts no further points.
-fn cmd_sweep(args: &vesipair::sweep::cli::SweepArgs) -> Result<()> {
+fn cmd_sweep(args: &sweep::SweepArgs) -> Result<()> {
     install_interrupt_handler()?;
     let exe = std::env::current_exe().context("cannot locate the vesipair executable")?;
-    let tally = vesipair::sweep::cli::execute(args, exe, &|| !INTERRUPTED.load(Ordering::SeqCst))?;
+    let tally = sweep::execute(args, exe, &|| !INTERRUPTED.load(Ordering::SeqCst))?;
     if args.dry_run {
         return Ok(());
     }
@@ -356,7 +360,7 @@ fn execute(
                     .with_context(|| format!("cannot write the summary {}", path.display()))?;
             }
             let stats = recorder
-                .finish(None, summary_record("complete", Some(&summary)))
+                .finish(None, summary_record(RunStatus::Complete, Some(&summary)))
                 .with_context(|| {
                     format!(
                         "the run finished but its log {} is incomplete",
@@ -376,15 +380,15 @@ fn execute(
         }
         Err(e) => {
             let (status, step) = match &e {
-                RunError::Interrupted { step } => ("interrupted", *step),
+                RunError::Interrupted { step } => (RunStatus::Interrupted, *step),
                 RunError::Observer { step, .. } | RunError::UnresolvedContact { step, .. } => {
-                    ("failed", *step)
+                    (RunStatus::Failed, *step)
                 }
                 RunError::Sim(
                     vesipair::sim::SimError::BlowUp { step, .. }
                     | vesipair::sim::SimError::Tension { step, .. },
-                ) => ("failed", *step),
-                _ => ("failed", 0),
+                ) => (RunStatus::Failed, *step),
+                _ => (RunStatus::Failed, 0),
             };
             let time = step as f64 * scene.time.dt;
             recorder.log(LogLevel::Error, step, time, &e.to_string());
@@ -442,12 +446,7 @@ fn cmd_resume(path: &Path, summary_path: Option<&Path>, quiet: bool) -> Result<(
     if let Some(w) = log.warning() {
         eprintln!("warning: {}: {w}", path.display());
     }
-    if log
-        .metadata("summary")
-        .and_then(|m| m.get("status"))
-        .map(String::as_str)
-        == Some("complete")
-    {
+    if log.status() == Some(RunStatus::Complete) {
         bail!(
             "{} is the log of a completed run: nothing to resume (its summary: vesipair inspect {})",
             path.display(),
@@ -512,7 +511,7 @@ fn inspect_samples(log: &Log) -> Result<serde_json::Value> {
                 }
             }
             samples.push(serde_json::json!({
-                "step": p.step, "time": p.message.time, "log_time": vesipair::record::log_time(p.message.time),
+                "step": p.step, "time": p.message.time, "log_time": vesipair::log::format::log_time(p.message.time),
                 "r12": [r.x, r.y, r.z], "min_gap": p.message.min_gap, "vesicles": vesicles,
             }));
         }
@@ -586,7 +585,7 @@ fn cmd_inspect(path: &Path, json: Option<&Path>) -> Result<()> {
 
 fn write_inspect_json(
     log: &Log,
-    topics_found: &[vesipair::replay::TopicSummary],
+    topics_found: &[vesipair::log::reader::TopicSummary],
     path: &Path,
     out: &Path,
 ) -> Result<()> {
@@ -755,7 +754,7 @@ fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
         rec.file_bytes_per_step / 1e3,
         rec.payload_bytes_per_step / 1e3,
         match scene.record.compression {
-            vesipair::scene::LogCompression::Zstd =>
+            vesipair::config::LogCompression::Zstd =>
                 format!("zstd level {}", scene.record.compression_level),
             other => other.as_str().to_string(),
         },
@@ -845,7 +844,7 @@ struct RecordingBench {
 const BENCH_BLOCK: u64 = 50;
 
 fn bench_recording(scene: &Scene, sim: &mut Simulation, steps: u64) -> Result<RecordingBench> {
-    use vesipair::record::thread_cpu_seconds;
+    use vesipair::log::writer::thread_cpu_seconds;
     let path = std::env::temp_dir().join(format!("vesipair-bench-{}.mcap", std::process::id()));
     let mut recorder = Recorder::create(
         &path,

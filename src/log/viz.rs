@@ -2,9 +2,10 @@
 //! as a triangle list coloured by tension, an arrow for R12) and `foxglove.PointCloud`
 //! (x, y, z, tension per vertex, as float32; rerun shows these as 3D points).
 
-use crate::geometry::Moments;
+use crate::membrane::Vesicle;
+use crate::mesh::geometry::Moments;
 use crate::mesh::Vec3;
-use crate::sim::{State, Vesicle};
+use crate::sim::State;
 use foxglove::messages::{
     packed_element_field::NumericType, ArrowPrimitive, Color, KeyValuePair, PackedElementField,
     Point3, PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp,
@@ -67,7 +68,7 @@ impl TensionColors {
 
 /// Simulation time `t` (η a³/κ, shown as seconds) as a Foxglove timestamp.
 pub fn timestamp(t: f64) -> Timestamp {
-    let ns = super::log_time(t);
+    let ns = super::format::log_time(t);
     Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
 }
 

@@ -7,13 +7,10 @@
 //! step and time. The solver's thread builds and encodes a step's messages and hands them
 //! over in one batch; compression and writing run on a writer thread.
 
-pub mod topics;
-mod viz;
-
-use crate::geometry::Moments;
+use crate::config::{LogCompression, Scene};
+use crate::log::proto::{self, v1};
+use crate::mesh::geometry::Moments;
 use crate::mesh::{Topology, Vec3};
-use crate::proto::{self, v1};
-use crate::scene::{LogCompression, Scene};
 use crate::sim::{Observer, ObserverError, State, StepReport};
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
@@ -25,7 +22,10 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-pub use viz::TensionColors;
+use super::format::{
+    log_time, topics, RunStatus, RUN_RECORD, SCENE_ATTACHMENT, STATUS_KEY, SUMMARY_RECORD,
+};
+pub use super::viz::TensionColors;
 
 /// The log could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -52,19 +52,19 @@ pub enum RecordError {
     Encode { message: String, detail: String },
 }
 
-/// How often and how the log is written ([`crate::scene::Record`]).
+/// How often and how the log is written ([`crate::config::Record`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordOptions {
     pub every: u64,
     pub viz_every: u64,
     pub checkpoint_every: u64,
     pub flush_seconds: f64,
-    pub compression: crate::scene::LogCompression,
+    pub compression: crate::config::LogCompression,
     pub compression_level: u32,
 }
 
-impl From<&crate::scene::Record> for RecordOptions {
-    fn from(r: &crate::scene::Record) -> Self {
+impl From<&crate::config::Record> for RecordOptions {
+    fn from(r: &crate::config::Record) -> Self {
         RecordOptions {
             every: r.every,
             viz_every: r.viz_every,
@@ -112,19 +112,14 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     }
 }
 
-/// `log_time` of simulation time `t` (η a³/κ shown as seconds): `round(t · 1e9)` ns.
-pub fn log_time(t: f64) -> u64 {
-    (t * 1e9).round().max(0.0) as u64
-}
-
 /// The `summary` metadata record of a run: `status` (complete, interrupted, failed) and,
-/// for a completed run, every field of its [`crate::run::PairSummary`] as text.
+/// for a completed run, every field of its [`crate::protocol::PairSummary`] as text.
 pub fn summary_record(
-    status: &str,
-    summary: Option<&crate::run::PairSummary>,
+    status: RunStatus,
+    summary: Option<&crate::protocol::PairSummary>,
 ) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
-    m.insert("status".to_string(), status.to_string());
+    m.insert(STATUS_KEY.to_string(), status.as_str().to_string());
     if let Some(Ok(serde_json::Value::Object(fields))) = summary.map(serde_json::to_value) {
         m.extend(fields.into_iter().map(|(k, v)| (k, v.to_string())));
     }
@@ -271,7 +266,7 @@ impl Recorder {
         );
         writer
             .write_metadata(&Metadata {
-                name: "run".into(),
+                name: RUN_RECORD.into(),
                 metadata: parameters,
             })
             .map_err(write_err)?;
@@ -280,7 +275,7 @@ impl Recorder {
             .attach(&mcap::Attachment {
                 log_time: 0,
                 create_time: 0,
-                name: "scene.toml".into(),
+                name: SCENE_ATTACHMENT.into(),
                 media_type: "application/toml".into(),
                 data: std::borrow::Cow::Borrowed(scene_toml.as_bytes()),
             })
@@ -381,7 +376,7 @@ impl Recorder {
     pub fn start_run(
         path: &Path,
         scene: &Scene,
-        start: &crate::run::PairStart,
+        start: &crate::protocol::PairStart,
     ) -> Result<Recorder, RecordError> {
         let colors = TensionColors::for_state(&start.state);
         let mut recorder = Recorder::create(path, scene, start.state.vesicles.len(), colors)?;
@@ -473,7 +468,7 @@ impl Recorder {
     /// Records a warning or error as `foxglove.Log` at simulation time `time`.
     pub fn log(&mut self, level: LogLevel, step: u64, time: f64, message: &str) {
         let msg = foxglove::messages::Log {
-            timestamp: Some(viz::timestamp(time)),
+            timestamp: Some(super::viz::timestamp(time)),
             level: level as i32,
             message: message.to_string(),
             name: "vesipair".into(),
@@ -501,7 +496,7 @@ impl Recorder {
         if let Some(sender) = self.sender.take() {
             // An error here means the writer already stopped; its error follows below.
             let _ = sender.send(Command::Metadata(Metadata {
-                name: "summary".into(),
+                name: SUMMARY_RECORD.into(),
                 metadata: summary,
             }));
         }
@@ -602,10 +597,10 @@ impl Recorder {
 
     fn record_viz(&mut self, state: &State, moments: &[Moments]) {
         let t = log_time(state.time);
-        let scene = viz::scene_update(state, moments, &self.colors);
+        let scene = super::viz::scene_update(state, moments, &self.colors);
         self.send(self.channels.scene, state.step, t, &scene);
         for (i, v) in state.vesicles.iter().enumerate() {
-            let cloud = viz::point_cloud(v, state.time, &self.colors);
+            let cloud = super::viz::point_cloud(v, state.time, &self.colors);
             self.send(self.channels.points[i], state.step, t, &cloud);
         }
     }

@@ -1,12 +1,12 @@
 //! The options of `vesipair sweep` (clap) and the command itself: create or reuse the
 //! manifest, pick the shard, run the points, report.
 
-use super::runner::{run_sweep, RunOptions, Tally};
-use super::{
+use crate::sweep_runner::{run_sweep, RunOptions, Tally};
+use std::path::PathBuf;
+use vesipair::config::Scene;
+use vesipair::sweep::{
     open_or_create, parse_list, parse_regions, parse_spacing, Shard, SpecRequest, SweepError,
 };
-use crate::scene::Scene;
-use std::path::PathBuf;
 
 /// Options of `vesipair sweep` (lengths in a, the volume-equivalent radius).
 #[derive(clap::Args, Debug, Clone)]
@@ -141,7 +141,7 @@ pub fn execute(
     eprintln!(
         "{} sweep {}: {} points (per region, boundary points in both: {}); Ca {:?}, ν {:?}; x from −{} to {} a ({} a for y0 ≤ {} a); shard {shard}",
         if created { "new" } else { "existing" },
-        args.dir.join(super::MANIFEST_FILE).display(),
+        args.dir.join(vesipair::sweep::MANIFEST_FILE).display(),
         manifest.points.len(),
         per_region.join(", "),
         s.capillaries,

@@ -1,0 +1,2 @@
+//! Conversions between the domain types and the protobuf messages of the log, written
+//! once in both directions.
