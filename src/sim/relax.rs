@@ -5,7 +5,8 @@
 //! changes by less than `angle_tolerance` and the eigenvalues of its surface inertia by
 //! less than `shape_tolerance` (relative).
 
-use super::{Observer, SimError, Simulation, State, StepParams, StepReport, Vesicle};
+use super::{Observer, SimError, Simulation, State, StepParams, StepReport};
+use crate::membrane::Vesicle;
 use crate::mesh::geometry::{cross_section, inclination_and_moments};
 
 /// When the relaxation counts as steady.
