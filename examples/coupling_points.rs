@@ -16,12 +16,12 @@
 //! (second order).
 use anyhow::Result;
 use nalgebra::Matrix3;
+use vesipair::config::step_params;
 use vesipair::config::Scene;
 use vesipair::membrane::forces::membrane_forces;
 use vesipair::mesh::geometry::hat_centroids;
 use vesipair::mesh::Vec3;
 use vesipair::protocol::cache::{default_dir, load_or_relax};
-use vesipair::protocol::step_params;
 use vesipair::sim::Silent;
 use vesipair::stokes::stokeslet;
 

@@ -29,13 +29,14 @@
 use anyhow::{bail, Context, Result};
 use std::cell::{Cell, RefCell};
 use std::time::Instant;
+use vesipair::config::step_params;
 use vesipair::config::Scene;
 use vesipair::membrane::forces::membrane_forces;
 use vesipair::mesh::geometry::Geometry;
 use vesipair::mesh::{icosphere, Mesh, Vec3};
 use vesipair::plot::{Chart, Series};
 use vesipair::protocol::cache;
-use vesipair::protocol::{run_pair, step_params, PairStart};
+use vesipair::protocol::{run_pair, PairStart};
 use vesipair::sim::{Observer, ObserverError, State, StepReport};
 use vesipair::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 

@@ -15,9 +15,10 @@
 //! (log dt_max against log h, with the line `C h³` through the finest level).
 use anyhow::{bail, Context, Result};
 use std::time::Instant;
+use vesipair::config::step_params;
 use vesipair::config::Scene;
 use vesipair::plot::{Chart, Series};
-use vesipair::protocol::{initial_vesicle, step_params};
+use vesipair::protocol::initial_vesicle;
 use vesipair::sim::{Simulation, State};
 
 /// One trial: `Ok(true)` if `steps` steps at `dt` pass the guard.

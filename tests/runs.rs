@@ -1,11 +1,9 @@
 //! Whole-run behaviour on coarse meshes: determinism, the blow-up guard, relaxation,
 //! the command line's handling of bad input.
 use std::process::Command;
-use vesipair::config::Scene;
+use vesipair::config::{relax_settings, step_params, Scene};
 use vesipair::mesh::Vec3;
-use vesipair::protocol::{
-    initial_vesicle, place_pair, relax_settings, run_pair, step_params, PairStart, RunError,
-};
+use vesipair::protocol::{initial_vesicle, place_pair, run_pair, PairStart, RunError};
 use vesipair::sim::relax::relax;
 use vesipair::sim::{Silent, SimError, Simulation};
 

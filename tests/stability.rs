@@ -1,8 +1,9 @@
 //! Where the explicit integrators stop being stable: a time step above the limit is
 //! caught by the guard and reported, and every step the guard lets through is accurate.
+use vesipair::config::step_params;
 use vesipair::config::Scene;
 use vesipair::mesh::Vec3;
-use vesipair::protocol::{initial_vesicle, step_params};
+use vesipair::protocol::initial_vesicle;
 use vesipair::sim::{SimError, Simulation, State};
 
 /// One level-2 vesicle of the default scene (ν = 0.95, Ca = 50) in shear from its

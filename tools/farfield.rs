@@ -279,7 +279,7 @@ fn stresslet_constants(
     use vesipair::mesh::{Topology, Vec3};
     let info = common::run_info(log)?;
     let scene = vesipair::config::Scene::from_toml_str(&info.scene_toml, &[])?;
-    let scheme = vesipair::protocol::step_params(&scene).bending;
+    let scheme = vesipair::config::step_params(&scene).bending;
     let far: BTreeSet<u64> = common::pair_samples(log)?
         .iter()
         .filter(|s| (s.r12[0].powi(2) + s.r12[1].powi(2) + s.r12[2].powi(2)).sqrt() >= min_distance)

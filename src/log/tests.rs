@@ -1,11 +1,12 @@
 //! Recorder → log → reader round trips on a short level-2 pair.
 use super::format::topics;
 use super::reader::*;
+use crate::config::step_params;
 use crate::config::Scene;
 use crate::log::proto::v1;
 use crate::log::writer::{Recorder, TensionColors};
 use crate::mesh::Vec3;
-use crate::protocol::{initial_vesicle, place_pair, step_params};
+use crate::protocol::{initial_vesicle, place_pair};
 use crate::sim::{Observer, Simulation};
 use std::collections::BTreeMap;
 use std::path::PathBuf;

@@ -3,9 +3,10 @@
 //! treated as absent and recomputed.
 
 use crate::config::Scene;
+use crate::config::{relax_settings, step_params};
 use crate::membrane::Vesicle;
 use crate::mesh::{icosphere, MeshError, Vec3};
-use crate::protocol::{initial_vesicle, place_pair, relax_settings, step_params};
+use crate::protocol::{initial_vesicle, place_pair};
 use crate::sim::relax::{relax, RelaxError, RelaxOutcome};
 use crate::sim::{Observer, Silent, State};
 use serde::{Deserialize, Serialize};

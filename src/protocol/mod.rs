@@ -3,93 +3,14 @@
 
 pub mod cache;
 
-use crate::config::{
-    BendingSchemeName, ContactPolicy, CouplingPointsName, IntegratorName, KernelPrecisionName,
-    Scene,
-};
-use crate::membrane::bending::BendingScheme;
+use crate::config::{step_params, ContactPolicy, Scene};
 use crate::membrane::contact::overlapping;
-use crate::membrane::tension::TensionOptions;
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::cross_section;
 use crate::mesh::{prolate_vesicle, MeshError, Vec3};
-use crate::sim::relax::RelaxSettings;
-use crate::sim::{
-    Guard, ImplicitOptions, Integrator, Observer, ObserverError, SimError, Simulation, State,
-    StepParams, StepReport,
-};
-use crate::stokes::{CouplingPoints, QuadratureOptions, SumPrecision};
+use crate::sim::{Observer, ObserverError, SimError, Simulation, State, StepReport};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-
-/// Time-step parameters from a scene.
-pub fn step_params(scene: &Scene) -> StepParams {
-    let s = &scene.solver;
-    StepParams {
-        capillary: scene.flow.capillary,
-        dt: scene.time.dt,
-        bending: match s.bending_scheme {
-            BendingSchemeName::Cotangent => BendingScheme::Cotangent,
-            BendingSchemeName::Julicher => BendingScheme::Julicher,
-        },
-        quadrature: QuadratureOptions {
-            near_field_edges: s.near_field_edges,
-            subdivision_ratio: s.near_subdivision_ratio,
-            max_subdivision: s.near_subdivision_depth,
-            precision: match s.kernel_precision {
-                KernelPrecisionName::F64 => SumPrecision::F64,
-                KernelPrecisionName::Mixed => SumPrecision::Mixed,
-            },
-            coupling_points: match s.coupling_points {
-                CouplingPointsName::HatCentroid => CouplingPoints::HatCentroid,
-                CouplingPointsName::Vertex => CouplingPoints::Vertex,
-            },
-            ..Default::default()
-        },
-        tension: TensionOptions {
-            tolerance: s.tension_tolerance,
-            max_iterations: s.tension_max_iterations as usize,
-            ..Default::default()
-        },
-        area_relaxation_time: s.area_relaxation_time,
-        mesh_regularization: s.mesh_regularization,
-        contact_range: s.contact_range,
-        contact_strength: s.contact_strength,
-        volume_correction: true,
-        preconditioner_refresh: u64::from(s.preconditioner_refresh),
-        preconditioner_iterations: 6,
-        tension_extrapolation: s.tension_extrapolation,
-        integrator: match scene.time.integrator {
-            IntegratorName::Euler => Integrator::Euler,
-            IntegratorName::Ab2 => Integrator::AdamsBashforth2,
-            IntegratorName::Sbdf2 => Integrator::SemiImplicitBdf2,
-        },
-        contact_dt: scene.time.contact_dt,
-        implicit: ImplicitOptions {
-            tolerance: s.implicit_tolerance,
-            max_iterations: s.implicit_max_iterations as usize,
-        },
-        far_tolerance: s.far_tolerance,
-        quadrature_drift: 0.02,
-        guard: Guard {
-            max_velocity: scene.guard.max_velocity,
-            min_angle: scene.guard.min_angle_degrees.to_radians(),
-            min_gap: scene.guard.min_gap,
-            oscillation_steps: scene.guard.oscillation_steps,
-        },
-    }
-}
-
-/// Relaxation settings from a scene.
-pub fn relax_settings(scene: &Scene) -> RelaxSettings {
-    let r = &scene.relax;
-    RelaxSettings {
-        max_strain: r.max_strain,
-        window_strain: r.window_strain,
-        angle_tolerance: r.angle_tolerance,
-        shape_tolerance: r.shape_tolerance,
-    }
-}
 
 /// The initial shape of vesicle `index` (0 or 1): an equal-volume prolate spheroid at the
 /// scene's initial inclination, centred at the origin.

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use vesipair::config::{KernelPrecisionName, Scene};
+use vesipair::config::{step_params, KernelPrecisionName, Scene};
 use vesipair::log::format::{topics, RunStatus};
 use vesipair::log::proto::v1;
 use vesipair::log::reader::{Log, Selection};
@@ -19,8 +19,7 @@ use vesipair::log::writer::{summary_record, LogLevel, Recorder, TensionColors};
 use vesipair::mesh::Vec3;
 use vesipair::protocol::cache;
 use vesipair::protocol::{
-    check_no_overlap, initial_vesicle, place_pair, run_pair, step_params, PairStart, PairSummary,
-    RunError,
+    check_no_overlap, initial_vesicle, place_pair, run_pair, PairStart, PairSummary, RunError,
 };
 use vesipair::sim::relax::RelaxOutcome;
 use vesipair::sim::{Observer, ObserverError, Simulation, State, StepReport, StepTimings};

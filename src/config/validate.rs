@@ -1,0 +1,250 @@
+//! Range checks of every scene field: the first problem found names the field, the
+//! value and what is allowed.
+
+use super::{Scene, SceneError, VesicleParams, MAX_RUN_LEVEL, MIN_RUN_LEVEL};
+
+impl Scene {
+    /// Checks every field against its allowed range, and that the initial vesicles do
+    /// not certainly overlap. Returns the first problem found.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        self.validate_flow_and_vesicles()?;
+        self.validate_pair_and_time()?;
+        self.validate_relax()?;
+        self.validate_solver()?;
+        self.validate_guard_and_record()?;
+        self.validate_separation()
+    }
+
+    fn validate_flow_and_vesicles(&self) -> Result<(), SceneError> {
+        let f = &self.flow;
+        finite("flow.capillary", f.capillary, ">= 0", |v| v >= 0.0)?;
+        finite(
+            "flow.viscosity_ratio",
+            f.viscosity_ratio,
+            "1.0 (only viscosity ratio 1 is supported)",
+            |v| v == 1.0,
+        )?;
+
+        validate_vesicle("vesicle", &self.vesicle)?;
+        for (name, o) in [("vesicle1", &self.vesicle1), ("vesicle2", &self.vesicle2)] {
+            validate_vesicle(name, &o.apply(&self.vesicle))?;
+        }
+
+        Ok(())
+    }
+
+    fn validate_pair_and_time(&self) -> Result<(), SceneError> {
+        let p = &self.pair;
+        let any = |_: f64| true;
+        finite("pair.x0", p.x0, "any finite number", any)?;
+        finite("pair.y0", p.y0, "any finite number", any)?;
+        finite("pair.z0", p.z0, "any finite number", any)?;
+        finite(
+            "pair.x_end",
+            p.x_end,
+            &format!("> pair.x0 = {}", p.x0),
+            |v| v > p.x0,
+        )?;
+
+        finite("time.dt", self.time.dt, "> 0", |v| v > 0.0)?;
+        finite("time.contact_dt", self.time.contact_dt, ">= 0", |v| {
+            v >= 0.0
+        })?;
+        int("time.max_steps", self.time.max_steps, "> 0", |v| v > 0)?;
+
+        Ok(())
+    }
+
+    fn validate_relax(&self) -> Result<(), SceneError> {
+        let r = &self.relax;
+        finite("relax.max_strain", r.max_strain, "> 0", |v| v > 0.0)?;
+        finite(
+            "relax.window_strain",
+            r.window_strain,
+            &format!("> 0 and <= relax.max_strain = {}", r.max_strain),
+            |v| v > 0.0 && v <= r.max_strain,
+        )?;
+        finite("relax.angle_tolerance", r.angle_tolerance, "> 0", |v| {
+            v > 0.0
+        })?;
+        finite("relax.shape_tolerance", r.shape_tolerance, "> 0", |v| {
+            v > 0.0
+        })?;
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        finite(
+            "relax.initial_inclination",
+            r.initial_inclination,
+            "(-pi/2, pi/2) radians",
+            |v| v.abs() < half_pi,
+        )?;
+
+        Ok(())
+    }
+
+    fn validate_solver(&self) -> Result<(), SceneError> {
+        let s = &self.solver;
+        finite(
+            "solver.tension_tolerance",
+            s.tension_tolerance,
+            "(0, 1)",
+            |v| v > 0.0 && v < 1.0,
+        )?;
+        int(
+            "solver.tension_max_iterations",
+            s.tension_max_iterations.into(),
+            "> 0",
+            |v| v > 0,
+        )?;
+        finite(
+            "solver.implicit_tolerance",
+            s.implicit_tolerance,
+            "(0, 1)",
+            |v| v > 0.0 && v < 1.0,
+        )?;
+        int(
+            "solver.implicit_max_iterations",
+            s.implicit_max_iterations.into(),
+            "> 0",
+            |v| v > 0,
+        )?;
+        finite(
+            "solver.area_relaxation_time",
+            s.area_relaxation_time,
+            "> 0",
+            |v| v > 0.0,
+        )?;
+        finite(
+            "solver.mesh_regularization",
+            s.mesh_regularization,
+            ">= 0",
+            |v| v >= 0.0,
+        )?;
+        finite("solver.far_tolerance", s.far_tolerance, "[0, 1)", |v| {
+            (0.0..1.0).contains(&v)
+        })?;
+        finite("solver.near_field_edges", s.near_field_edges, ">= 0", |v| {
+            v >= 0.0
+        })?;
+        finite(
+            "solver.near_subdivision_ratio",
+            s.near_subdivision_ratio,
+            "[1, 16]",
+            |v| (1.0..=16.0).contains(&v),
+        )?;
+        int(
+            "solver.near_subdivision_depth",
+            s.near_subdivision_depth.into(),
+            "0..=12",
+            |v| v <= 12,
+        )?;
+        finite("solver.contact_range", s.contact_range, ">= 0", |v| {
+            v >= 0.0
+        })?;
+        finite("solver.contact_strength", s.contact_strength, ">= 0", |v| {
+            v >= 0.0
+        })?;
+        int(
+            "solver.preconditioner_refresh",
+            s.preconditioner_refresh.into(),
+            "> 0",
+            |v| v > 0,
+        )?;
+
+        Ok(())
+    }
+
+    fn validate_guard_and_record(&self) -> Result<(), SceneError> {
+        let g = &self.guard;
+        finite("guard.max_velocity", g.max_velocity, "> 0", |v| v > 0.0)?;
+        finite(
+            "guard.min_angle_degrees",
+            g.min_angle_degrees,
+            "[0, 60) degrees",
+            |v| (0.0..60.0).contains(&v),
+        )?;
+        finite("guard.min_gap", g.min_gap, ">= 0", |v| v >= 0.0)?;
+
+        let rec = &self.record;
+        int("record.every", rec.every, ">= 1", |v| v >= 1)?;
+        int("record.viz_every", rec.viz_every, ">= 1", |v| v >= 1)?;
+        int(
+            "record.checkpoint_every",
+            rec.checkpoint_every,
+            ">= 1",
+            |v| v >= 1,
+        )?;
+        finite("record.flush_seconds", rec.flush_seconds, "> 0", |v| {
+            v > 0.0
+        })?;
+        int(
+            "record.compression_level",
+            rec.compression_level.into(),
+            "1..=19",
+            |v| (1..=19).contains(&v),
+        )?;
+
+        Ok(())
+    }
+
+    /// Certain overlap: closer than the sum of the short semi-axes.
+    fn validate_separation(&self) -> Result<(), SceneError> {
+        let p = &self.pair;
+        let (_, short1) = self.semi_axes(0);
+        let (_, short2) = self.semi_axes(1);
+        let distance = (p.x0 * p.x0 + p.y0 * p.y0 + p.z0 * p.z0).sqrt();
+        let required = short1 + short2;
+        if distance < required {
+            return Err(SceneError::Overlap { distance, required });
+        }
+        Ok(())
+    }
+}
+
+fn invalid(field: &str, value: String, allowed: &str) -> SceneError {
+    SceneError::Invalid {
+        field: field.to_string(),
+        value,
+        allowed: allowed.to_string(),
+    }
+}
+
+/// `v` must be finite and satisfy `ok`.
+fn finite(field: &str, v: f64, allowed: &str, ok: impl Fn(f64) -> bool) -> Result<(), SceneError> {
+    if v.is_finite() && ok(v) {
+        Ok(())
+    } else {
+        let allowed = if allowed.contains("finite") {
+            allowed.to_string()
+        } else {
+            format!("finite, {allowed}")
+        };
+        Err(invalid(field, v.to_string(), &allowed))
+    }
+}
+
+fn int(field: &str, v: u64, allowed: &str, ok: impl Fn(u64) -> bool) -> Result<(), SceneError> {
+    if ok(v) {
+        Ok(())
+    } else {
+        Err(invalid(field, v.to_string(), allowed))
+    }
+}
+
+fn validate_vesicle(prefix: &str, v: &VesicleParams) -> Result<(), SceneError> {
+    finite(
+        &format!("{prefix}.reduced_volume"),
+        v.reduced_volume,
+        "(0, 1]",
+        |x| x > 0.0 && x <= 1.0,
+    )?;
+    finite(&format!("{prefix}.radius"), v.radius, "> 0", |x| x > 0.0)?;
+    let levels = MIN_RUN_LEVEL..=MAX_RUN_LEVEL;
+    if !levels.contains(&v.mesh_level) {
+        return Err(invalid(
+            &format!("{prefix}.mesh_level"),
+            v.mesh_level.to_string(),
+            &format!("integer {MIN_RUN_LEVEL}..={MAX_RUN_LEVEL}"),
+        ));
+    }
+    Ok(())
+}
