@@ -13,7 +13,7 @@
 use anyhow::{bail, Context, Result};
 use vesipair::config::Scene;
 use vesipair::protocol::cache;
-use vesipair::protocol::{run_pair, PairStart};
+use vesipair::protocol::run_pair;
 use vesipair::sim::Silent;
 
 const BUDGETS: [f64; 3] = [0.0, 1e-5, 1e-4];
@@ -53,8 +53,8 @@ fn main() -> Result<()> {
                 format!("solver.far_tolerance={budget}"),
             ];
             let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-            let state = cache::relaxed_pair(&cache::default_dir(), &scene)?;
-            let s = run_pair(&scene, PairStart::fresh(state), &mut Silent, &|| true)
+            let start = cache::relaxed_pair(&cache::default_dir(), &scene)?;
+            let s = run_pair(&scene, start, &mut Silent, &|| true)
                 .with_context(|| format!("pair stage at y0 = {y0}, budget {budget}"))?;
             println!(
                 "y0 = {y0:4} a, budget {budget:.0e}: {:5} steps ({:5} far) {:7.2} s  Δy = {:.8} a",

@@ -19,7 +19,7 @@ use anyhow::{bail, Context, Result};
 use vesipair::config::Scene;
 use vesipair::plot::{Chart, Series};
 use vesipair::protocol::cache;
-use vesipair::protocol::{run_pair, PairStart, PairSummary};
+use vesipair::protocol::{run_pair, PairSummary};
 use vesipair::sim::Silent;
 
 const RANGES: [f64; 3] = [0.5, 1.0, 2.0];
@@ -33,13 +33,8 @@ fn run(level: u32, y0: f64, half_length: f64, range: f64) -> Result<PairSummary>
         format!("solver.contact_range={range}"),
     ];
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let state = cache::relaxed_pair(&cache::default_dir(), &scene)?;
-    Ok(run_pair(
-        &scene,
-        PairStart::fresh(state),
-        &mut Silent,
-        &|| true,
-    )?)
+    let start = cache::relaxed_pair(&cache::default_dir(), &scene)?;
+    Ok(run_pair(&scene, start, &mut Silent, &|| true)?)
 }
 
 fn list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>> {

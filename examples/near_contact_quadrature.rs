@@ -36,7 +36,7 @@ use vesipair::mesh::geometry::Geometry;
 use vesipair::mesh::{icosphere, Mesh, Vec3};
 use vesipair::plot::{Chart, Series};
 use vesipair::protocol::cache;
-use vesipair::protocol::{run_pair, PairStart};
+use vesipair::protocol::run_pair;
 use vesipair::sim::{Observer, ObserverError, State, StepReport};
 use vesipair::stokes::{QuadratureOptions, SelfQuadrature, SingleLayer, SurfaceRef};
 
@@ -245,8 +245,8 @@ fn passage_scene(y0: f64, extra: &[String]) -> Result<Scene> {
 /// Part 2: the closest approach of the passage at `y0`.
 fn closest_approach(y0: f64, csv: &mut String) -> Result<()> {
     let scene = passage_scene(y0, &[])?;
-    let state = cache::relaxed_pair(&cache::default_dir(), &scene)?;
-    let mean_edge = state.vesicles[0].geometry().mean_edge;
+    let start = cache::relaxed_pair(&cache::default_dir(), &scene)?;
+    let mean_edge = start.state.vesicles[0].geometry().mean_edge;
     let closest = Closest {
         mean_edge,
         best: RefCell::new(None),
@@ -254,7 +254,7 @@ fn closest_approach(y0: f64, csv: &mut String) -> Result<()> {
     };
     let mut observer = &closest;
     let stop = || !closest.done.get();
-    match run_pair(&scene, PairStart::fresh(state), &mut observer, &stop) {
+    match run_pair(&scene, start, &mut observer, &stop) {
         Ok(_) | Err(vesipair::protocol::RunError::Interrupted { .. }) => {}
         Err(e) => return Err(e).context(format!("the passage at y0 = {y0}")),
     }
@@ -363,14 +363,9 @@ fn passages(y0: f64, runs: &mut String) -> Result<()> {
                 format!("solver.near_subdivision_depth={}", rule.1),
             ],
         )?;
-        let state = cache::relaxed_pair(&cache::default_dir(), &scene)?;
-        let s = run_pair(
-            &scene,
-            PairStart::fresh(state),
-            &mut vesipair::sim::Silent,
-            &|| true,
-        )
-        .with_context(|| format!("the passage at y0 = {y0}, ratio {}", rule.0))?;
+        let start = cache::relaxed_pair(&cache::default_dir(), &scene)?;
+        let s = run_pair(&scene, start, &mut vesipair::sim::Silent, &|| true)
+            .with_context(|| format!("the passage at y0 = {y0}, ratio {}", rule.0))?;
         println!(
             "part 3: y0 = {y0} a, ratio {} depth {}: Δy = {:.6} a, smallest gap {:.4} a, {} steps, {:.1} s",
             rule.0, rule.1, s.delta_y, s.min_gap, s.steps, s.wall_seconds

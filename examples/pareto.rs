@@ -21,7 +21,7 @@ use anyhow::{bail, Context, Result};
 use vesipair::config::Scene;
 use vesipair::plot::{Chart, Series};
 use vesipair::protocol::cache;
-use vesipair::protocol::{run_pair, PairStart};
+use vesipair::protocol::run_pair;
 use vesipair::sim::Silent;
 
 struct Config {
@@ -192,9 +192,9 @@ struct Outcome {
 fn run(c: &Config) -> Result<Outcome> {
     let sets: Vec<String> = c.sets.iter().map(|s| s.to_string()).collect();
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let state = cache::relaxed_pair(&cache::default_dir(), &scene)
+    let start = cache::relaxed_pair(&cache::default_dir(), &scene)
         .with_context(|| format!("relaxing for {}", c.label))?;
-    let s = run_pair(&scene, PairStart::fresh(state), &mut Silent, &|| true)
+    let s = run_pair(&scene, start, &mut Silent, &|| true)
         .with_context(|| format!("pair stage of {}", c.label))?;
     Ok(Outcome {
         label: c.label.to_string(),

@@ -5,7 +5,7 @@
 use anyhow::{Context, Result};
 use vesipair::config::Scene;
 use vesipair::protocol::cache;
-use vesipair::protocol::{run_pair, PairStart};
+use vesipair::protocol::run_pair;
 
 use vesipair::sim::{Observer, ObserverError, State, StepReport};
 
@@ -57,13 +57,8 @@ fn main() -> Result<()> {
         }
     }
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
-    let state = cache::relaxed_pair(&cache::default_dir(), &scene)?;
-    let s = run_pair(
-        &scene,
-        PairStart::fresh(state),
-        &mut Trace { every },
-        &|| true,
-    )?;
+    let start = cache::relaxed_pair(&cache::default_dir(), &scene)?;
+    let s = run_pair(&scene, start, &mut Trace { every }, &|| true)?;
     println!("{}", serde_json::to_string_pretty(&s)?);
     Ok(())
 }

@@ -1,4 +1,3 @@
-
 use super::*;
 
 fn set(items: &[&str]) -> Vec<String> {

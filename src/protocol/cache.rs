@@ -6,9 +6,9 @@ use crate::config::Scene;
 use crate::config::{relax_settings, step_params};
 use crate::membrane::Vesicle;
 use crate::mesh::{icosphere, MeshError, Vec3};
-use crate::protocol::{initial_vesicle, place_pair};
+use crate::protocol::{initial_vesicle, start_pair, OverlapError, PairStart};
 use crate::sim::relax::{relax, RelaxError, RelaxOutcome};
-use crate::sim::{Observer, Silent, State};
+use crate::sim::{Observer, Silent};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -26,6 +26,8 @@ pub enum CacheError {
     Mesh { vesicle: usize, source: MeshError },
     #[error("relaxing vesicle {vesicle}: {source}")]
     Relax { vesicle: usize, source: RelaxError },
+    #[error(transparent)]
+    Overlap(#[from] OverlapError),
 }
 
 /// Where [`load_or_relax`] found its result.
@@ -84,18 +86,14 @@ struct Entry {
 
 /// The scene's pair at its `[pair]` start with both vesicles relaxed through the cache in
 /// `dir` (one relaxation when the two vesicles share a key), without progress output.
-pub fn relaxed_pair(dir: &Path, scene: &Scene) -> Result<State, CacheError> {
+pub fn relaxed_pair(dir: &Path, scene: &Scene) -> Result<PairStart, CacheError> {
     let (first, _) = load_or_relax(dir, scene, 0, false, &mut Silent)?;
     let second = if scene.relax_key(1) == scene.relax_key(0) {
         first.vesicle.clone()
     } else {
         load_or_relax(dir, scene, 1, false, &mut Silent)?.0.vesicle
     };
-    Ok(place_pair(
-        &first.vesicle,
-        &second,
-        Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0),
-    ))
+    Ok(start_pair(scene, &first.vesicle, &second)?)
 }
 
 /// Default cache directory: `$VESIPAIR_CACHE`, else `$XDG_CACHE_HOME/vesipair`, else

@@ -40,6 +40,20 @@ pub fn place_pair(first: &Vesicle, second: &Vesicle, r12: Vec3) -> State {
     }
 }
 
+/// The start of a fresh pair run: copies of the two relaxed vesicles placed at the
+/// scene's `R12 = (pair.x0, pair.y0, pair.z0)` (a) by [`place_pair`], checked not to
+/// overlap. Every pair run starts here.
+pub fn start_pair(
+    scene: &Scene,
+    first: &Vesicle,
+    second: &Vesicle,
+) -> Result<PairStart, OverlapError> {
+    let r12 = Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0);
+    let state = place_pair(first, second, r12);
+    check_no_overlap(&state)?;
+    Ok(PairStart::fresh(state))
+}
+
 /// The initial vesicles intersect.
 #[derive(Debug, thiserror::Error)]
 #[error("the initial vesicles overlap at R12 = ({x:.3}, {y:.3}, {z:.3}) a (pair.x0, pair.y0, pair.z0): move them apart")]

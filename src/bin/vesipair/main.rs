@@ -19,7 +19,7 @@ use vesipair::log::writer::{summary_record, LogLevel, Recorder, TensionColors};
 use vesipair::mesh::Vec3;
 use vesipair::protocol::cache;
 use vesipair::protocol::{
-    check_no_overlap, initial_vesicle, place_pair, run_pair, PairStart, PairSummary, RunError,
+    initial_vesicle, place_pair, run_pair, start_pair, PairStart, PairSummary, RunError,
 };
 use vesipair::sim::relax::RelaxOutcome;
 use vesipair::sim::{Observer, ObserverError, Simulation, State, StepReport, StepTimings};
@@ -432,10 +432,7 @@ fn cmd_run(
     if !args.quiet {
         print_relaxed(0, &first);
     }
-    let r12 = Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0);
-    let state = place_pair(&first.vesicle, &second.vesicle, r12);
-    check_no_overlap(&state)?;
-    let start = PairStart::fresh(state);
+    let start = start_pair(&scene, &first.vesicle, &second.vesicle)?;
     let recorder = Recorder::start_run(out, &scene, &start)?;
     execute(&scene, start, recorder, out, summary_path, args.quiet)
 }
