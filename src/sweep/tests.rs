@@ -1,4 +1,6 @@
 use super::*;
+use crate::config::Scene;
+use std::path::Path;
 
 fn scene() -> Scene {
     Scene::from_toml_str(Scene::DEFAULT_TOML, &[]).expect("default scene")

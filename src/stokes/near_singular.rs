@@ -1,0 +1,218 @@
+//! The near-singular rule: a triangle close to a target (on another membrane, or on the
+//! target's own two-ring) is integrated by adaptive subdivision and the point rule's share
+//! of it subtracted. Distances in a.
+
+use super::blocks::{merge_blocks, stokeslet};
+use super::{QuadratureOptions, SurfaceRef};
+use crate::mesh::geometry::point_triangle_distance;
+use crate::mesh::Vec3;
+use nalgebra::Matrix3;
+
+/// Near-singular corrections for a target at `x` from the triangles of `other` closer
+/// than `reach` (`point_sources`: where the point rule puts `other`'s nodal forces);
+/// returns local source indices and the number of triangles treated.
+pub(super) fn near_blocks(
+    x: Vec3,
+    other: &SurfaceRef,
+    point_sources: &[Vec3],
+    bounds: &FaceBounds,
+    reach: f64,
+    refine: Subdivision,
+) -> (Vec<(usize, Matrix3<f64>)>, usize) {
+    let mut out: Vec<(usize, Matrix3<f64>)> = Vec::new();
+    if (x - bounds.centre).norm() > bounds.radius + reach {
+        return (out, 0);
+    }
+    let mut count = 0;
+    for (f, (c, size)) in bounds.faces.iter().enumerate() {
+        let lim = size + reach;
+        if (x - c).norm_squared() > lim * lim {
+            continue;
+        }
+        if face_block(x, other, point_sources, f, reach, refine, &mut out) {
+            count += 1;
+        }
+    }
+    (out, count)
+}
+
+/// Bounding spheres of a surface and of each of its faces (centroid, circumradius about
+/// the centroid), for quick rejection in the near-field search.
+pub(super) struct FaceBounds {
+    centre: Vec3,
+    radius: f64,
+    faces: Vec<(Vec3, f64)>,
+}
+
+impl FaceBounds {
+    pub(super) fn new(surf: &SurfaceRef) -> Self {
+        let centre = surf.geometry.centroid;
+        let radius = surf
+            .positions
+            .iter()
+            .map(|p| (p - centre).norm())
+            .fold(0.0, f64::max);
+        let faces = surf
+            .topology
+            .faces
+            .iter()
+            .map(|face| {
+                let c = face.map(|v| surf.positions[v]);
+                let m = (c[0] + c[1] + c[2]) / 3.0;
+                let size = c.iter().map(|p| (p - m).norm()).fold(0.0, f64::max);
+                (m, size)
+            })
+            .collect();
+        Self {
+            centre,
+            radius,
+            faces,
+        }
+    }
+}
+
+/// Own-surface near-singular corrections for vertex `i` from the triangles touching its
+/// one-ring neighbours but not `i` itself (its two-ring), when closer than `reach`.
+pub(super) fn own_near_blocks(
+    surf: &SurfaceRef,
+    i: usize,
+    reach: f64,
+    refine: Subdivision,
+) -> Vec<(usize, Matrix3<f64>)> {
+    let topo = surf.topology;
+    let mut faces: Vec<usize> = topo
+        .neighbors(i)
+        .iter()
+        .flat_map(|&j| topo.vertex_faces(j).iter().copied())
+        .filter(|&f| !topo.faces[f].contains(&i))
+        .collect();
+    faces.sort_unstable();
+    faces.dedup();
+    let mut out = Vec::new();
+    for f in faces {
+        face_block(
+            surf.positions[i],
+            surf,
+            surf.positions,
+            f,
+            reach,
+            refine,
+            &mut out,
+        );
+    }
+    out
+}
+
+/// How far [`adaptive_face`] refines: at most `depth` halvings, until a sub-triangle is
+/// `ratio` times its size away from the target.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Subdivision {
+    depth: u32,
+    ratio: f64,
+}
+
+impl Subdivision {
+    pub(super) fn of(options: &QuadratureOptions) -> Self {
+        Self {
+            depth: options.max_subdivision,
+            ratio: options.subdivision_ratio,
+        }
+    }
+}
+
+/// Adds to `out` the near-singular correction of triangle `f` of `surf` for a target at
+/// `x`, if the triangle is within `reach`; returns whether it was. The triangle is
+/// integrated by [`adaptive_face`] (refined as `refine` says), the point rule's share of
+/// it (a third of its area at each corner's `point_sources` entry) subtracted.
+fn face_block(
+    x: Vec3,
+    surf: &SurfaceRef,
+    point_sources: &[Vec3],
+    f: usize,
+    reach: f64,
+    refine: Subdivision,
+    out: &mut Vec<(usize, Matrix3<f64>)>,
+) -> bool {
+    let face = surf.topology.faces[f];
+    let c = face.map(|v| surf.positions[v]);
+    let centroid = (c[0] + c[1] + c[2]) / 3.0;
+    let size = (c[0] - centroid)
+        .norm()
+        .max((c[1] - centroid).norm())
+        .max((c[2] - centroid).norm());
+    if (x - centroid).norm() - size > reach {
+        return false;
+    }
+    let d = point_triangle_distance(x, c[0], c[1], c[2]);
+    if d > reach {
+        return false;
+    }
+    let af = surf.geometry.face_areas[f];
+    let mut w = [Matrix3::zeros(); 3];
+    let corners = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    adaptive_face(x, &c, corners, 1.0, refine.depth, refine.ratio, &mut w);
+    let mut blocks = Vec::with_capacity(3);
+    for v in 0..3 {
+        blocks.push((
+            face[v],
+            (w[v] * af - stokeslet(x - point_sources[face[v]]) * (af / 3.0))
+                / surf.geometry.vertex_areas[face[v]],
+        ));
+    }
+    merge_blocks(out, blocks);
+    true
+}
+
+/// `w_v += ∫_T G(x − y) φ_v(y) dA / A_face` over the sub-triangle `T` of the face with
+/// corners `c`, given by the barycentric coordinates of its corners (`fraction` of the
+/// face's area; `φ_v` the face's linear hat functions). A sub-triangle is split in four
+/// until its distance from `x` is at least `ratio` times its size (centroid to farthest
+/// corner) or `depth` halvings are used up, and is then integrated by the degree-2
+/// three-point rule: the refinement concentrates where the target is, O(log(size/d))
+/// levels of a few sub-triangles each instead of a uniform `4^level` grid.
+fn adaptive_face(
+    x: Vec3,
+    c: &[Vec3; 3],
+    corners: [[f64; 3]; 3],
+    fraction: f64,
+    depth: u32,
+    ratio: f64,
+    w: &mut [Matrix3<f64>; 3],
+) {
+    let point = |b: &[f64; 3]| c[0] * b[0] + c[1] * b[1] + c[2] * b[2];
+    let p = corners.map(|b| point(&b));
+    let m = (p[0] + p[1] + p[2]) / 3.0;
+    let size = (p[0] - m)
+        .norm()
+        .max((p[1] - m).norm())
+        .max((p[2] - m).norm());
+    // |x − m| ± size bracket the distance: the exact one only when they straddle ratio·size
+    let centre_distance = (x - m).norm();
+    let needed = ratio * size;
+    let far = centre_distance - size >= needed
+        || (centre_distance >= needed && point_triangle_distance(x, p[0], p[1], p[2]) >= needed);
+    if depth == 0 || far {
+        let mix = |a: f64, b: f64, e: f64| -> [f64; 3] {
+            [0, 1, 2].map(|k| a * corners[0][k] + b * corners[1][k] + e * corners[2][k])
+        };
+        let (hi, lo) = (2.0 / 3.0, 1.0 / 6.0);
+        for bary in [mix(hi, lo, lo), mix(lo, hi, lo), mix(lo, lo, hi)] {
+            let k = stokeslet(x - point(&bary)) * (fraction / 3.0);
+            for v in 0..3 {
+                w[v] += k * bary[v];
+            }
+        }
+        return;
+    }
+    let mid = |a: usize, b: usize| [0, 1, 2].map(|k| 0.5 * (corners[a][k] + corners[b][k]));
+    let (m01, m12, m20) = (mid(0, 1), mid(1, 2), mid(2, 0));
+    let quarter = 0.25 * fraction;
+    for sub in [
+        [corners[0], m01, m20],
+        [m01, corners[1], m12],
+        [m20, m12, corners[2]],
+        [m01, m12, m20],
+    ] {
+        adaptive_face(x, c, sub, quarter, depth - 1, ratio, w);
+    }
+}

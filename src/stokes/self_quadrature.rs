@@ -1,0 +1,145 @@
+//! The part of the operator that depends only on one membrane's own shape: the singular
+//! (Duffy) corrections on each target's own triangles, the near-singular rule on its
+//! two-ring and the `S_h[n]` residual, reusable while the shape is steady.
+
+use super::blocks::{merge_blocks, stokeslet, Block, Blocks};
+use super::kernel::{stokeslet_sum, Soa};
+use super::near_singular::{own_near_blocks, Subdivision};
+use super::quadrature::{duffy_rule, map_point, TrianglePoint};
+use super::{QuadratureOptions, SurfaceRef};
+use crate::mesh::Vec3;
+use nalgebra::Matrix3;
+use rayon::prelude::*;
+
+/// The part of the operator that depends only on one membrane's own shape: the singular
+/// and two-ring corrections and `S_h[n]`. Invariant under translation, so it can be
+/// reused while the shape is steady (see [`SelfQuadrature::drift`]).
+#[derive(Debug, Clone)]
+pub struct SelfQuadrature {
+    /// Corrections, local source indices.
+    pub(super) blocks: Blocks,
+    /// `S_h[n A]` over the own surface (zero if the subtraction is off).
+    pub(super) normal_residual: Vec<Vec3>,
+    /// Vertex positions relative to the centroid when built.
+    body_positions: Vec<Vec3>,
+    mean_edge: f64,
+}
+
+impl SelfQuadrature {
+    /// Builds the self corrections of one membrane (about half a kernel sum of work).
+    pub fn new(surf: &SurfaceRef, options: &QuadratureOptions) -> Self {
+        let duffy = duffy_rule(options.duffy_order);
+        let blocks: Blocks = (0..surf.positions.len())
+            .into_par_iter()
+            .map(|i| self_row(surf, i, &duffy, options))
+            .collect();
+        let c = surf.geometry.centroid;
+        let mut q = Self {
+            blocks,
+            normal_residual: Vec::new(),
+            body_positions: surf.positions.iter().map(|p| p - c).collect(),
+            mean_edge: surf.geometry.mean_edge,
+        };
+        q.normal_residual = q.normal_residual_of(surf, options);
+        q
+    }
+
+    /// `S_h[n A]` at every vertex with the current corrections (zero without the
+    /// subtraction): one self kernel sum.
+    fn normal_residual_of(&self, surf: &SurfaceRef, options: &QuadratureOptions) -> Vec<Vec3> {
+        let n = surf.positions.len();
+        if !options.subtract_normal {
+            return vec![Vec3::zeros(); n];
+        }
+        let na: Vec<Vec3> = surf
+            .geometry
+            .vertex_normals
+            .iter()
+            .zip(&surf.geometry.vertex_areas)
+            .map(|(n, a)| n * *a)
+            .collect();
+        let p = Soa::from_vec3(surf.positions);
+        let f = Soa::from_vec3(&na);
+        let mut u = Soa::zeros(n);
+        stokeslet_sum(&p, &p, &f, &mut u);
+        (0..n)
+            .map(|i| u.get(i) + self.blocks[i].iter().map(|(j, b)| b * na[*j]).sum::<Vec3>())
+            .collect()
+    }
+
+    /// Largest displacement of a vertex relative to the centroid since this was built,
+    /// in mean edge lengths: the error budget for reusing it.
+    pub fn drift(&self, surf: &SurfaceRef) -> f64 {
+        let c = surf.geometry.centroid;
+        let d = surf
+            .positions
+            .iter()
+            .zip(&self.body_positions)
+            .map(|(p, q)| (p - c - q).norm_squared())
+            .fold(0.0, f64::max);
+        d.sqrt() / self.mean_edge
+    }
+}
+
+/// The self corrections of target `i`: singular (Duffy) on its own triangles, plus the
+/// near-singular rule on its two-ring within `own_near_edges` mean edges.
+fn self_row(
+    surf: &SurfaceRef,
+    i: usize,
+    duffy: &[TrianglePoint],
+    options: &QuadratureOptions,
+) -> Vec<Block> {
+    let reach = options.own_near_edges * surf.geometry.mean_edge;
+    let mut b = singular_blocks(surf, i, duffy);
+    if reach > 0.0 {
+        merge_blocks(
+            &mut b,
+            own_near_blocks(surf, i, reach, Subdivision::of(options)),
+        );
+    }
+    b
+}
+
+/// Corrections for target `i` from its own triangles: Duffy rule on the linear density
+/// minus what the point rule assigns to those triangles. Keys are local vertex indices.
+fn singular_blocks(
+    surf: &SurfaceRef,
+    i: usize,
+    duffy: &[TrianglePoint],
+) -> Vec<(usize, Matrix3<f64>)> {
+    let topo = surf.topology;
+    let pos = surf.positions;
+    let areas = &surf.geometry.vertex_areas;
+    let xi = pos[i];
+    let mut out: Vec<(usize, Matrix3<f64>)> = Vec::with_capacity(8);
+    let mut add = |v: usize, m: Matrix3<f64>| {
+        if let Some(e) = out.iter_mut().find(|e| e.0 == v) {
+            e.1 += m;
+        } else {
+            out.push((v, m));
+        }
+    };
+    for &f in topo.vertex_faces(i) {
+        let face = topo.faces[f];
+        let k = face.iter().position(|&v| v == i).unwrap_or(0);
+        let verts = [face[k], face[(k + 1) % 3], face[(k + 2) % 3]];
+        let x = verts.map(|v| pos[v]);
+        let af = surf.geometry.face_areas[f];
+        let mut w = [Matrix3::zeros(); 3];
+        for p in duffy {
+            let g = stokeslet(xi - map_point(p, &x)) * (af * p.weight);
+            for c in 0..3 {
+                w[c] += g * p.bary[c];
+            }
+        }
+        for c in 0..3 {
+            let v = verts[c];
+            let mut m = w[c];
+            if c != 0 {
+                m -= stokeslet(xi - pos[v]) * (af / 3.0);
+            }
+            add(v, m / areas[v]);
+        }
+    }
+    out
+}
