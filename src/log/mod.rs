@@ -6,11 +6,13 @@
 
 pub mod convert;
 pub mod format;
+pub mod integrity;
 pub mod proto;
 pub mod reader;
 pub mod resume;
 pub mod runlog;
 mod viz;
+mod write_thread;
 pub mod writer;
 
 #[cfg(test)]

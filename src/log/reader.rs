@@ -2,6 +2,7 @@
 //! or footer, e.g. after a crash), iterate typed frames per topic, select a step or time
 //! range through the chunk index, and decode any message generically (prost-reflect).
 
+use super::integrity::{self, ChunkDamage};
 use crate::log::format::topics;
 use mcap::read::Options;
 use prost_reflect::{DescriptorPool, DynamicMessage};
@@ -78,6 +79,8 @@ pub struct Log {
     warning: Option<String>,
     metadata: Vec<(String, BTreeMap<String, String>)>,
     attachments: Vec<AttachmentInfo>,
+    /// Chunks that did not read back intact (indexed logs; see [`super::integrity`]).
+    damage: Vec<ChunkDamage>,
 }
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
@@ -120,7 +123,21 @@ impl Log {
             warning: None,
             metadata: Vec::new(),
             attachments: Vec::new(),
+            damage: Vec::new(),
         };
+        if let Some(summary) = &log.summary {
+            log.damage = integrity::verify(summary, &log.map);
+        }
+        if let Some(first) = log.damage.first() {
+            let n = log.damage.len();
+            let total = log.summary.as_ref().map_or(0, |s| s.chunk_indexes.len());
+            let note =
+                format!("{n} of {total} chunks are damaged and were skipped, the first: {first}");
+            warning = Some(match warning.take() {
+                Some(w) => format!("{w}; {note}"),
+                None => note,
+            });
+        }
         if let Some(lost) = log.scan_records() {
             if log.summary.is_none() {
                 let w = warning.take().unwrap_or_default();
@@ -167,6 +184,13 @@ impl Log {
     /// Why the log had to be recovered, if it had to.
     pub fn warning(&self) -> Option<&str> {
         self.warning.as_deref()
+    }
+
+    /// The chunks that did not read back intact: their messages are skipped by every
+    /// read (empty for an intact log, and for a recovered one, whose scan stops at its
+    /// first unreadable chunk instead).
+    pub fn damage(&self) -> &[ChunkDamage] {
+        &self.damage
     }
 
     /// Whether the log has its summary section (and so a chunk index).
@@ -276,20 +300,31 @@ impl Log {
                             continue;
                         }
                     }
+                    if self.is_damaged(index) {
+                        continue;
+                    }
                     for m in summary.stream_chunk(&self.map, index).map_err(corrupt)? {
                         push(m.map_err(corrupt)?);
                     }
                 }
             }
-            (Some(_), Selection::All) => {
-                for m in mcap::MessageStream::new(&self.map).map_err(corrupt)? {
-                    push(m.map_err(corrupt)?);
+            (Some(summary), Selection::All) => {
+                let mut chunks: Vec<&mcap::records::ChunkIndex> =
+                    summary.chunk_indexes.iter().collect();
+                chunks.sort_by_key(|c| c.chunk_start_offset);
+                for index in chunks {
+                    if self.is_damaged(index) {
+                        continue;
+                    }
+                    for m in summary.stream_chunk(&self.map, index).map_err(corrupt)? {
+                        push(m.map_err(corrupt)?);
+                    }
                 }
             }
             (None, _) => {
                 let stream = mcap::MessageStream::new_with_options(
                     &self.map,
-                    Options::IgnoreEndMagic.into(),
+                    Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
                 )
                 .map_err(corrupt)?;
                 // A recovered log ends at its first incomplete record.
@@ -302,6 +337,12 @@ impl Log {
             }
         }
         Ok(())
+    }
+
+    fn is_damaged(&self, index: &mcap::records::ChunkIndex) -> bool {
+        self.damage
+            .iter()
+            .any(|d| d.offset == index.chunk_start_offset)
     }
 
     /// The `log_time` window (ns) holding `selection`. The chunk index holds times only:

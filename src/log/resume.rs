@@ -2,13 +2,13 @@
 //! run reset its solver caches and recorded every membrane), with the run statistics of
 //! the steps before it rebuilt from the log.
 
+use super::convert;
+use super::format::topics;
+use super::proto::v1;
 use super::reader::{Frame, Log, ReplayError, Selection};
-use crate::log::format::topics;
-use crate::log::proto::v1;
 use crate::membrane::Vesicle;
-use crate::mesh::{Mesh, Topology};
 use crate::protocol::{PairStart, PairStats};
-use crate::sim::{State, StepReport, StepTimings};
+use crate::sim::State;
 use prost::Message as _;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -31,15 +31,19 @@ fn corrupt(log: &Log, detail: String) -> ReplayError {
     }
 }
 
-/// Finds the last checkpoint of `log` and rebuilds the run's state there.
-pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
-    // One pass over the log: the run record, every pair and solver record, the mesh
-    // topologies, and the vesicle states at checkpoint steps.
-    let mut info: Option<v1::RunInfo> = None;
-    let mut pairs: Vec<Frame<v1::PairState>> = Vec::new();
-    let mut solver: Vec<Frame<v1::SolverStats>> = Vec::new();
-    let mut meshes: Vec<Vec<v1::MeshTopology>> = vec![Vec::new(); 2];
-    let mut states: Vec<BTreeMap<u64, v1::VesicleState>> = vec![BTreeMap::new(); 2];
+/// What one pass over a log gathers for resuming: the run record, every pair and solver
+/// record, the mesh topologies, and the vesicle states at checkpoint steps.
+#[derive(Default)]
+struct Gathered {
+    info: Option<v1::RunInfo>,
+    pairs: Vec<Frame<v1::PairState>>,
+    solver: Vec<Frame<v1::SolverStats>>,
+    meshes: [Vec<v1::MeshTopology>; 2],
+    states: [BTreeMap<u64, v1::VesicleState>; 2],
+}
+
+fn gather(log: &Log) -> Result<Gathered, ReplayError> {
+    let mut g = Gathered::default();
     let state_topics = [topics::state(0), topics::state(1)];
     let mesh_topics = [topics::mesh(0), topics::mesh(1)];
     let mut failure: Option<ReplayError> = None;
@@ -47,38 +51,33 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
         if failure.is_some() {
             return;
         }
-        let decode_error = |e: prost::DecodeError| ReplayError::Decode {
-            path: log.path().to_path_buf(),
-            topic: f.topic.clone(),
-            step: f.step,
-            detail: e.to_string(),
-        };
         let (step, time) = (f.step, super::format::sim_time(f.log_time));
-        let every = info.as_ref().map_or(1, |i| i.checkpoint_every.max(1));
+        let every = g.info.as_ref().map_or(1, |i| i.checkpoint_every.max(1));
+        let data = f.data.as_slice();
         let result = if f.topic == topics::RUN {
-            v1::RunInfo::decode(f.data.as_slice()).map(|m| info = Some(m))
+            v1::RunInfo::decode(data).map(|m| g.info = Some(m))
         } else if f.topic == topics::PAIR {
-            v1::PairState::decode(f.data.as_slice()).map(|message| {
-                pairs.push(Frame {
+            v1::PairState::decode(data).map(|message| {
+                g.pairs.push(Frame {
                     step,
                     time,
                     message,
                 })
             })
         } else if f.topic == topics::SOLVER {
-            v1::SolverStats::decode(f.data.as_slice()).map(|message| {
-                solver.push(Frame {
+            v1::SolverStats::decode(data).map(|message| {
+                g.solver.push(Frame {
                     step,
                     time,
                     message,
                 })
             })
         } else if let Some(i) = mesh_topics.iter().position(|t| *t == f.topic) {
-            v1::MeshTopology::decode(f.data.as_slice()).map(|m| meshes[i].push(m))
+            v1::MeshTopology::decode(data).map(|m| g.meshes[i].push(m))
         } else if let Some(i) = state_topics.iter().position(|t| *t == f.topic) {
             if f.step % every == 0 {
-                v1::VesicleState::decode(f.data.as_slice()).map(|m| {
-                    states[i].insert(f.step, m);
+                v1::VesicleState::decode(data).map(|m| {
+                    g.states[i].insert(f.step, m);
                 })
             } else {
                 Ok(())
@@ -87,122 +86,93 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
             Ok(())
         };
         if let Err(e) = result {
-            failure = Some(decode_error(e));
+            failure = Some(ReplayError::Decode {
+                path: log.path().to_path_buf(),
+                topic: f.topic.clone(),
+                step: f.step,
+                detail: e.to_string(),
+            });
         }
     })?;
-    if let Some(e) = failure {
-        return Err(e);
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(g),
     }
-    let info = info.ok_or_else(|| ReplayError::MissingTopic {
-        path: log.path().to_path_buf(),
-        topic: topics::RUN.to_string(),
-    })?;
-    let every = info.checkpoint_every.max(1);
-    states
-        .iter_mut()
-        .for_each(|m| m.retain(|step, _| step % every == 0));
-    let last_recorded_step = pairs.last().map_or(0, |f| f.step);
-    if states.iter().any(BTreeMap::is_empty) {
+}
+
+/// The last checkpoint step at which every vesicle's state and the step's pair and
+/// solver records are all present (the solver and pair records of every earlier step
+/// are needed for the run statistics).
+fn last_checkpoint(log: &Log, g: &Gathered) -> Result<u64, ReplayError> {
+    if g.states.iter().any(BTreeMap::is_empty) {
         return Err(corrupt(
             log,
             "a pair log has states of two vesicles; one or both are missing".into(),
         ));
     }
-    // The last checkpoint step at which every vesicle's state and the step's pair and
-    // solver records are all present (the solver and pair records of every earlier step
-    // are needed for the run statistics).
-    let complete_steps: std::collections::BTreeSet<u64> = pairs.iter().map(|f| f.step).collect();
-    let step = states[0]
+    let complete_steps: std::collections::BTreeSet<u64> = g.pairs.iter().map(|f| f.step).collect();
+    g.states[0]
         .keys()
         .rev()
         .copied()
         .find(|s| {
-            states.iter().all(|m| m.contains_key(s))
+            g.states.iter().all(|m| m.contains_key(s))
                 && (*s == 0 || complete_steps.contains(s))
                 && (1..=*s).all(|k| complete_steps.contains(&k))
         })
-        .ok_or_else(|| corrupt(log, "no complete checkpoint state (not even step 0)".into()))?;
+        .ok_or_else(|| corrupt(log, "no complete checkpoint state (not even step 0)".into()))
+}
 
+/// Both membranes at checkpoint `step`, on the meshes recorded at or before it.
+fn vesicles_at(log: &Log, g: &Gathered, step: u64) -> Result<Vec<Vesicle>, ReplayError> {
     let mut vesicles = Vec::new();
-    for (i, by_step) in states.iter().enumerate() {
-        let s = &by_step[&step];
-        let mesh = meshes[i]
+    for (i, by_step) in g.states.iter().enumerate() {
+        let mesh = g.meshes[i]
             .iter()
             .rev()
             .find(|m| m.step <= step)
             .ok_or_else(|| corrupt(log, format!("no mesh topology of vesicle {i}")))?;
-        let faces: Vec<[usize; 3]> = mesh
-            .triangles
-            .chunks_exact(3)
-            .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize])
-            .collect();
-        let mut topology = Topology::from_faces(faces, mesh.vertex_count as usize)
-            .map_err(|e| corrupt(log, format!("mesh topology of vesicle {i}: {e}")))?;
-        topology.level = Some(mesh.mesh_level).filter(|&l| l > 0);
-        let n = mesh.vertex_count as usize;
-        if s.positions.len() != 3 * n || s.tension.len() != n {
-            return Err(corrupt(
-                log,
-                format!(
-                    "state of vesicle {i} at step {step} has {} coordinates and {} tensions for {n} vertices",
-                    s.positions.len(),
-                    s.tension.len()
-                ),
-            ));
-        }
-        vesicles.push(Vesicle {
-            mesh: Mesh {
-                topology: Arc::new(topology),
-                positions: s
-                    .positions
-                    .chunks_exact(3)
-                    .map(|p| crate::mesh::Vec3::new(p[0], p[1], p[2]))
-                    .collect(),
-            },
-            tension: s.tension.clone(),
-            reference_area: mesh.reference_area,
-            reference_volume: mesh.reference_volume,
-        });
+        let topology = convert::topology(i, mesh).map_err(|e| corrupt(log, e.to_string()))?;
+        let v = convert::vesicle(i, mesh, Arc::new(topology), &by_step[&step])
+            .map_err(|e| corrupt(log, e.to_string()))?;
+        vesicles.push(v);
     }
-    let time = states[0][&step].time;
+    Ok(vesicles)
+}
 
+/// The run statistics of steps 1 to `step`, rebuilt from their solver and pair records.
+fn stats_until(g: &Gathered, step: u64) -> PairStats {
     let mut stats = PairStats::default();
     let pair_by_step: BTreeMap<u64, &v1::PairState> =
-        pairs.iter().map(|f| (f.step, &f.message)).collect();
-    for f in solver.iter().filter(|f| f.step >= 1 && f.step <= step) {
-        let s = &f.message;
+        g.pairs.iter().map(|f| (f.step, &f.message)).collect();
+    for f in g.solver.iter().filter(|f| f.step >= 1 && f.step <= step) {
         let Some(p) = pair_by_step.get(&f.step) else {
             continue;
         };
-        let report = StepReport {
-            step: s.step,
-            time: s.time,
-            dt: s.dt,
-            velocities: Vec::new(),
-            tension_iterations: s.tension_iterations as usize,
-            tension_residual: s.tension_residual,
-            implicit_iterations: s.implicit_iterations as usize,
-            preconditioner_rebuilt: s.preconditioner_rebuilt,
-            area_drift: s.area_drift.clone(),
-            volume_drift: s.volume_drift.clone(),
-            min_gap: p.min_gap,
-            max_velocity: s.max_velocity,
-            contact_pairs: p.contact_pairs as usize,
-            // not recorded; the run statistics rebuilt here do not use it
-            near_pairs: 0,
-            far_coupling: s.far_coupling,
-            far_error: (s.far_error >= 0.0).then_some(s.far_error),
-            separations: s.separations as usize,
-            timings: StepTimings {
-                stokes: s.stokes_seconds,
-                tension: s.tension_seconds,
-                forces: s.forces_seconds,
-                other: s.other_seconds,
-            },
-            fresh_caches: s.checkpoint,
-        };
-        stats.add(&report, p.r12.unwrap_or_default().into());
+        stats.add(
+            &convert::step_report(&f.message, p),
+            p.r12.unwrap_or_default().into(),
+        );
     }
+    stats
+}
+
+/// Finds the last checkpoint of `log` and rebuilds the run's state there.
+pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
+    let mut g = gather(log)?;
+    let info = g.info.take().ok_or_else(|| ReplayError::MissingTopic {
+        path: log.path().to_path_buf(),
+        topic: topics::RUN.to_string(),
+    })?;
+    let every = info.checkpoint_every.max(1);
+    g.states
+        .iter_mut()
+        .for_each(|m| m.retain(|step, _| step % every == 0));
+    let last_recorded_step = g.pairs.last().map_or(0, |f| f.step);
+    let step = last_checkpoint(log, &g)?;
+    let vesicles = vesicles_at(log, &g, step)?;
+    let time = g.states[0][&step].time;
+    let stats = stats_until(&g, step);
     let r12_initial = info
         .r12_initial
         .ok_or_else(|| corrupt(log, "run information lacks the initial R12".into()))?

@@ -165,3 +165,92 @@ fn a_file_that_is_not_mcap_is_named_in_the_error() {
         Ok(_) => panic!("junk accepted"),
     }
 }
+
+/// Each chunk's steps, from the intact file.
+fn chunk_steps(bytes: &[u8]) -> Vec<(u64, BTreeMap<u64, ()>, Vec<String>)> {
+    let summary = mcap::Summary::read(bytes)
+        .expect("summary")
+        .expect("indexed");
+    let mut chunks: Vec<_> = summary.chunk_indexes.iter().collect();
+    chunks.sort_by_key(|c| c.chunk_start_offset);
+    chunks
+        .iter()
+        .map(|index| {
+            let mut steps = BTreeMap::new();
+            let mut topics = std::collections::BTreeSet::new();
+            for m in summary.stream_chunk(bytes, index).expect("chunk") {
+                let m = m.expect("message");
+                steps.insert(u64::from(m.sequence), ());
+                topics.insert(m.channel.topic.clone());
+            }
+            (
+                index.chunk_start_offset,
+                steps,
+                topics.into_iter().collect(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_damaged_chunk_is_reported_with_its_steps_and_topics_and_skipped() {
+    let (file, pairs) = recorded_log("damaged", 24);
+    let intact = std::fs::read(&file.0).expect("read");
+    let chunks = chunk_steps(&intact);
+    assert!(chunks.len() > 10, "{} chunks", chunks.len());
+    // a chunk in the middle that holds a /pair message
+    let (k, (offset, steps, topics)) = chunks
+        .iter()
+        .enumerate()
+        .skip(chunks.len() / 2)
+        .find(|(_, c)| c.2.iter().any(|t| t == topics::PAIR))
+        .expect("a chunk with /pair");
+    let (first, last) = (
+        *steps.keys().next().expect("steps"),
+        *steps.keys().last().expect("steps"),
+    );
+    for flips in [3usize, 200] {
+        let mut bytes = intact.clone();
+        // inside the chunk's compressed records, past its header
+        let at = *offset as usize + 80;
+        for b in &mut bytes[at..at + flips] {
+            *b ^= 0x5a;
+        }
+        std::fs::write(&file.0, &bytes).expect("write");
+        let log = Log::open(&file.0).expect("opens");
+        let damage = log.damage();
+        println!(
+            "{flips} bytes flipped: {}",
+            log.warning().unwrap_or("no warning")
+        );
+        assert_eq!(damage.len(), 1, "{damage:?}");
+        let d = &damage[0];
+        assert_eq!((d.chunk, d.offset), (k, *offset));
+        assert_eq!(&d.topics, topics);
+        // the chunk's own steps lie inside the range, which reaches no further than its
+        // neighbours' messages
+        let (a, b) = (d.steps.0, d.steps.1.expect("chunks follow"));
+        assert!(
+            a <= first && b >= last,
+            "{a}..={b} against {first}..={last}"
+        );
+        assert!(
+            b - a <= last - first + 2,
+            "{a}..={b} against {first}..={last}"
+        );
+        assert!(log.warning().is_some_and(|w| w.contains("damaged")));
+        // every other /pair message reads back exactly
+        let read: Vec<v1::PairState> = log
+            .frames::<v1::PairState>(topics::PAIR, Selection::All)
+            .expect("the rest decodes")
+            .into_iter()
+            .map(|f| f.message)
+            .collect();
+        let expected: Vec<v1::PairState> = pairs
+            .iter()
+            .filter(|p| !steps.contains_key(&p.step))
+            .cloned()
+            .collect();
+        assert_eq!(read, expected);
+    }
+}

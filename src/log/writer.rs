@@ -12,20 +12,23 @@ use crate::log::proto::{self, v1};
 use crate::mesh::geometry::Moments;
 use crate::mesh::{Topology, Vec3};
 use crate::sim::{Observer, ObserverError, State, StepReport};
-use mcap::records::{MessageHeader, Metadata};
+use mcap::records::Metadata;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::mpsc::{sync_channel, SyncSender};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use super::convert;
 use super::format::{
     log_time, topics, RunStatus, RUN_RECORD, SCENE_ATTACHMENT, STATUS_KEY, SUMMARY_RECORD,
 };
 pub use super::viz::TensionColors;
+use super::write_thread::{lower_priority, write_loop, Command, Message, BATCH_MESSAGES};
+pub use super::write_thread::{thread_cpu_seconds, WriteStats};
 
 /// The log could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -76,42 +79,6 @@ impl From<&crate::config::Record> for RecordOptions {
     }
 }
 
-/// What the log's writer thread reports when it has finished the file.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct WriteStats {
-    pub messages: u64,
-    /// Uncompressed message payload (bytes).
-    pub payload_bytes: u64,
-    /// Size of the finished file (bytes).
-    pub file_bytes: u64,
-    /// Wall time the writer thread spent encoding, compressing and writing (s).
-    pub busy_seconds: f64,
-    /// CPU time of the writer thread over its whole life (s), where the platform can
-    /// measure it ([`thread_cpu_seconds`]); 0 otherwise.
-    pub cpu_seconds: f64,
-}
-
-/// CPU time consumed so far by the calling thread (s), from
-/// `clock_gettime(CLOCK_THREAD_CPUTIME_ID)`; `None` where that clock is unavailable.
-/// Unlike wall time it does not grow while the thread waits or is preempted, so it
-/// measures what recording costs even on a busy machine.
-pub fn thread_cpu_seconds() -> Option<f64> {
-    #[cfg(unix)]
-    {
-        let mut t = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: `t` is a valid, writable timespec owned by this frame.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
-        (rc == 0).then_some(t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64)
-    }
-    #[cfg(not(unix))]
-    {
-        None
-    }
-}
-
 /// The `summary` metadata record of a run: `status` (complete, interrupted, failed) and,
 /// for a completed run, every field of its [`crate::protocol::PairSummary`] as text.
 pub fn summary_record(
@@ -124,29 +91,6 @@ pub fn summary_record(
         m.extend(fields.into_iter().map(|(k, v)| (k, v.to_string())));
     }
     m
-}
-
-/// One encoded message for the writer thread.
-struct Message {
-    channel: u16,
-    step: u64,
-    time_ns: u64,
-    data: Vec<u8>,
-}
-
-/// Messages are handed to the writer thread in batches (one per step, or
-/// [`BATCH_MESSAGES`] when copying a log), so it wakes once per step rather than once per
-/// message: each wake-up takes a core from the solver's parallel loops.
-const BATCH_MESSAGES: usize = 64;
-
-enum Command {
-    Messages(Vec<Message>),
-    Metadata(Metadata),
-    /// Finish the open chunk and hand it to the OS (it then survives the process), then
-    /// acknowledge.
-    Sync(SyncSender<()>),
-    /// Acknowledge once every earlier command is written into the open chunk.
-    Drain(SyncSender<()>),
 }
 
 /// Channel ids, in registration order (the same for every log of a given scene).
@@ -221,126 +165,9 @@ impl Recorder {
         colors: TensionColors,
     ) -> Result<Recorder, RecordError> {
         let options = RecordOptions::from(&scene.record);
-        let file = File::create(path).map_err(|source| RecordError::Create {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let write_err = |source| RecordError::Write {
-            path: path.to_path_buf(),
-            source,
-        };
-        let mut writer = mcap::WriteOptions::new()
-            .compression(match options.compression {
-                LogCompression::Zstd => Some(mcap::Compression::Zstd),
-                LogCompression::Lz4 => Some(mcap::Compression::Lz4),
-                LogCompression::None => None,
-            })
-            .compression_level(match options.compression {
-                LogCompression::Zstd => options.compression_level,
-                // lz4's fast mode
-                _ => 0,
-            })
-            .compression_threads(0)
-            .chunk_size(Some(1 << 20))
-            .profile("")
-            .library(proto::code_version())
-            .create(BufWriter::with_capacity(1 << 20, file))
-            .map_err(write_err)?;
-
-        let mut parameters = scene_parameters(scene);
-        parameters.insert("code_version".into(), proto::code_version());
-        parameters.insert(
-            "time_mapping".into(),
-            "log_time = publish_time = round(t * 1e9) ns, t in units of eta a^3/kappa (1 unit shown as 1 s); sequence = step".into(),
-        );
-        parameters.insert(
-            "units".into(),
-            "length a, time eta a^3/kappa, velocity kappa/(eta a^2), tension kappa/a^2".into(),
-        );
-        parameters.insert(
-            "tension_color_range".into(),
-            format!(
-                "{} .. {} kappa/a^2 (blue at min, red at max)",
-                colors.min, colors.max
-            ),
-        );
-        writer
-            .write_metadata(&Metadata {
-                name: RUN_RECORD.into(),
-                metadata: parameters,
-            })
-            .map_err(write_err)?;
-        let scene_toml = scene.to_toml_string();
-        writer
-            .attach(&mcap::Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: SCENE_ATTACHMENT.into(),
-                media_type: "application/toml".into(),
-                data: std::borrow::Cow::Borrowed(scene_toml.as_bytes()),
-            })
-            .map_err(write_err)?;
-
-        let mut schema = |name: &str| {
-            writer
-                .add_schema(
-                    &format!("{}.{name}", proto::PACKAGE),
-                    "protobuf",
-                    proto::DESCRIPTOR_SET,
-                )
-                .map_err(write_err)
-        };
-        let run_schema = schema("RunInfo")?;
-        let mesh_schema = schema("MeshTopology")?;
-        let state_schema = schema("VesicleState")?;
-        let pair_schema = schema("PairState")?;
-        let solver_schema = schema("SolverStats")?;
-        let mut foxglove_schema = |s: Option<foxglove::Schema>| -> Result<u16, RecordError> {
-            let s = s.ok_or_else(|| RecordError::Encode {
-                message: "foxglove".into(),
-                detail: "the foxglove crate returned no schema".into(),
-            })?;
-            writer
-                .add_schema(&s.name, &s.encoding, &s.data)
-                .map_err(write_err)
-        };
-        use foxglove::Encode as _;
-        let log_schema = foxglove_schema(foxglove::messages::Log::get_schema())?;
-        let scene_schema = foxglove_schema(foxglove::messages::SceneUpdate::get_schema())?;
-        let points_schema = foxglove_schema(foxglove::messages::PointCloud::get_schema())?;
-
-        let mut by_topic = BTreeMap::new();
-        let mut channel = |schema_id: u16, topic: String| -> Result<u16, RecordError> {
-            let id = writer
-                .add_channel(schema_id, &topic, "protobuf", &BTreeMap::new())
-                .map_err(write_err)?;
-            by_topic.insert(topic, id);
-            Ok(id)
-        };
-        let run = channel(run_schema, topics::RUN.into())?;
-        let pair = channel(pair_schema, topics::PAIR.into())?;
-        let solver = channel(solver_schema, topics::SOLVER.into())?;
-        let log = channel(log_schema, topics::LOG.into())?;
-        let scene_channel = channel(scene_schema, topics::SCENE.into())?;
-        let mut mesh = Vec::new();
-        let mut state = Vec::new();
-        let mut points = Vec::new();
-        for i in 0..n_vesicles {
-            mesh.push(channel(mesh_schema, topics::mesh(i))?);
-            state.push(channel(state_schema, topics::state(i))?);
-            points.push(channel(points_schema, topics::points(i))?);
-        }
-        let channels = Channels {
-            run,
-            pair,
-            solver,
-            log,
-            scene: scene_channel,
-            mesh,
-            state,
-            points,
-            by_topic,
-        };
+        let mut writer = open_writer(path, &options)?;
+        write_run_records(&mut writer, path, scene, colors)?;
+        let channels = register_channels(&mut writer, path, n_vesicles)?;
 
         let (sender, receiver) = sync_channel(64);
         let flush_every = Duration::from_secs_f64(options.flush_seconds);
@@ -565,31 +392,16 @@ impl Recorder {
                 .is_some_and(|t| Arc::ptr_eq(t, topology));
             if !known {
                 self.topologies[i] = Some(topology.clone());
-                let mesh = v1::MeshTopology {
-                    vesicle: i as u32,
-                    step: state.step,
-                    vertex_count: topology.n_vertices as u32,
-                    triangles: flat_triangles(&topology.faces),
-                    mesh_level: topology.level.unwrap_or(0),
-                    reference_area: v.reference_area,
-                    reference_volume: v.reference_volume,
-                };
+                let mesh = convert::mesh_topology(i, state.step, v);
                 self.send(self.channels.mesh[i], state.step, t, &mesh);
             }
-            let message = v1::VesicleState {
-                vesicle: i as u32,
-                step: state.step,
-                time: state.time,
-                positions: flat(&v.mesh.positions),
-                velocities: velocities
-                    .and_then(|u| u.get(i))
-                    .map(|u| flat(u))
-                    .unwrap_or_default(),
-                tension: v.tension.clone(),
-                area: g.area,
-                volume: g.volume,
-                centroid: Some(g.centroid.into()),
-            };
+            let message = convert::vesicle_state(
+                i,
+                (state.step, state.time),
+                v,
+                velocities.and_then(|u| u.get(i)).map(Vec::as_slice),
+                g,
+            );
             self.send(self.channels.state[i], state.step, t, &message);
         }
         self.last_state_step = Some(state.step);
@@ -617,36 +429,9 @@ impl Recorder {
         if step % o.every == 0 || step % o.checkpoint_every == 0 || last {
             self.record_state(state, Some(&report.velocities), &moments);
         }
-        let pair = v1::PairState {
-            step,
-            time: report.time,
-            r12: Some(r12.into()),
-            min_gap: report.min_gap,
-            contact_pairs: report.contact_pairs as u32,
-        };
+        let pair = convert::pair_state(report, r12);
         self.send(self.channels.pair, step, t, &pair);
-        let timings = &report.timings;
-        let solver = v1::SolverStats {
-            step,
-            time: report.time,
-            dt: report.dt,
-            tension_iterations: report.tension_iterations as u32,
-            tension_residual: report.tension_residual,
-            preconditioner_rebuilt: report.preconditioner_rebuilt,
-            wall_seconds: timings.total(),
-            stokes_seconds: timings.stokes,
-            tension_seconds: timings.tension,
-            forces_seconds: timings.forces,
-            other_seconds: timings.other,
-            area_drift: report.area_drift.clone(),
-            volume_drift: report.volume_drift.clone(),
-            max_velocity: report.max_velocity,
-            separations: report.separations as u32,
-            checkpoint: report.fresh_caches,
-            implicit_iterations: report.implicit_iterations as u32,
-            far_coupling: report.far_coupling,
-            far_error: report.far_error.unwrap_or(-1.0),
-        };
+        let solver = convert::solver_stats(report);
         self.send(self.channels.solver, step, t, &solver);
         if step % self.options.viz_every == 0 {
             self.record_viz(state, &moments);
@@ -706,91 +491,151 @@ fn r12_of(moments: &[Moments]) -> Vec3 {
     }
 }
 
-fn flat(v: &[Vec3]) -> Vec<f64> {
-    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
-}
+/// The MCAP writer of a log file.
+type McapWriter = mcap::Writer<BufWriter<File>>;
 
-fn flat_triangles(t: &[[usize; 3]]) -> Vec<u32> {
-    t.iter().flat_map(|f| f.map(|i| i as u32)).collect()
-}
-
-/// Gives the calling (writer) thread the lowest scheduling priority, so that compression
-/// runs in the solver's idle moments (its serial phases) instead of taking a core from
-/// the parallel ones. Linux applies `setpriority(PRIO_PROCESS, tid)` to one thread; where
-/// that fails the thread keeps the normal priority.
-fn lower_priority() {
-    #[cfg(target_os = "linux")]
-    // SAFETY: plain system calls on the calling thread's own id; no memory is shared.
-    unsafe {
-        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-        libc::setpriority(libc::PRIO_PROCESS, tid, 19);
-    }
-}
-
-fn write_loop(
-    mut writer: mcap::Writer<BufWriter<File>>,
-    commands: Receiver<Command>,
-    flush_every: Duration,
-    path: PathBuf,
-) -> Result<WriteStats, RecordError> {
-    let write_err = |source| RecordError::Write {
-        path: path.clone(),
+fn write_error(path: &Path) -> impl Fn(mcap::McapError) -> RecordError + '_ {
+    move |source| RecordError::Write {
+        path: path.to_path_buf(),
         source,
-    };
-    let mut stats = WriteStats::default();
-    let mut last_flush = Instant::now();
-    let mut summary = None;
-    for command in commands {
-        let busy = Instant::now();
-        match command {
-            Command::Messages(batch) => {
-                for m in batch {
-                    let header = MessageHeader {
-                        channel_id: m.channel,
-                        sequence: u32::try_from(m.step).unwrap_or(u32::MAX),
-                        log_time: m.time_ns,
-                        publish_time: m.time_ns,
-                    };
-                    writer
-                        .write_to_known_channel(&header, &m.data)
-                        .map_err(write_err)?;
-                    stats.messages += 1;
-                    stats.payload_bytes += m.data.len() as u64;
-                }
-            }
-            Command::Metadata(m) => summary = Some(m),
-            Command::Sync(ack) => {
-                writer.flush().map_err(write_err)?;
-                last_flush = Instant::now();
-                let _ = ack.send(());
-            }
-            Command::Drain(ack) => {
-                let _ = ack.send(());
-            }
-        }
-        if last_flush.elapsed() >= flush_every {
-            writer.flush().map_err(write_err)?;
-            last_flush = Instant::now();
-        }
-        stats.busy_seconds += busy.elapsed().as_secs_f64();
     }
-    let busy = Instant::now();
-    if let Some(m) = summary {
-        writer.write_metadata(&m).map_err(write_err)?;
-    }
-    writer.finish().map_err(write_err)?;
-    let io_err = |source| RecordError::Io {
-        path: path.clone(),
+}
+
+/// Creates the file at `path` and its MCAP writer with the chunk compression of
+/// `options` (1 MiB chunks).
+fn open_writer(path: &Path, options: &RecordOptions) -> Result<McapWriter, RecordError> {
+    let file = File::create(path).map_err(|source| RecordError::Create {
+        path: path.to_path_buf(),
         source,
+    })?;
+    mcap::WriteOptions::new()
+        .compression(match options.compression {
+            LogCompression::Zstd => Some(mcap::Compression::Zstd),
+            LogCompression::Lz4 => Some(mcap::Compression::Lz4),
+            LogCompression::None => None,
+        })
+        .compression_level(match options.compression {
+            LogCompression::Zstd => options.compression_level,
+            // lz4's fast mode
+            _ => 0,
+        })
+        .compression_threads(0)
+        .chunk_size(Some(1 << 20))
+        .profile("")
+        .library(proto::code_version())
+        .create(BufWriter::with_capacity(1 << 20, file))
+        .map_err(write_error(path))
+}
+
+/// Writes the run-parameters metadata record (every scene key, the code version, the
+/// time mapping, units and the tension colour range) and the scene attachment.
+fn write_run_records(
+    writer: &mut McapWriter,
+    path: &Path,
+    scene: &Scene,
+    colors: TensionColors,
+) -> Result<(), RecordError> {
+    let write_err = write_error(path);
+    let mut parameters = scene_parameters(scene);
+    parameters.insert("code_version".into(), proto::code_version());
+    parameters.insert(
+        "time_mapping".into(),
+        "log_time = publish_time = round(t * 1e9) ns, t in units of eta a^3/kappa (1 unit shown as 1 s); sequence = step".into(),
+    );
+    parameters.insert(
+        "units".into(),
+        "length a, time eta a^3/kappa, velocity kappa/(eta a^2), tension kappa/a^2".into(),
+    );
+    parameters.insert(
+        "tension_color_range".into(),
+        format!(
+            "{} .. {} kappa/a^2 (blue at min, red at max)",
+            colors.min, colors.max
+        ),
+    );
+    writer
+        .write_metadata(&Metadata {
+            name: RUN_RECORD.into(),
+            metadata: parameters,
+        })
+        .map_err(&write_err)?;
+    let scene_toml = scene.to_toml_string();
+    writer
+        .attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: SCENE_ATTACHMENT.into(),
+            media_type: "application/toml".into(),
+            data: std::borrow::Cow::Borrowed(scene_toml.as_bytes()),
+        })
+        .map_err(write_err)
+}
+
+/// Registers the schemas and every channel of a run with `n_vesicles` membranes.
+fn register_channels(
+    writer: &mut McapWriter,
+    path: &Path,
+    n_vesicles: usize,
+) -> Result<Channels, RecordError> {
+    let write_err = write_error(path);
+    let mut schema = |name: &str| {
+        writer
+            .add_schema(
+                &format!("{}.{name}", proto::PACKAGE),
+                "protobuf",
+                proto::DESCRIPTOR_SET,
+            )
+            .map_err(&write_err)
     };
-    let file = writer
-        .into_inner()
-        .into_inner()
-        .map_err(|e| io_err(e.into_error()))?;
-    file.sync_all().map_err(io_err)?;
-    stats.busy_seconds += busy.elapsed().as_secs_f64();
-    stats.cpu_seconds = thread_cpu_seconds().unwrap_or(0.0);
-    // From the handle, not the path: a resumed log is renamed while being written.
-    stats.file_bytes = file.metadata().map_err(io_err)?.len();
-    Ok(stats)
+    let run_schema = schema("RunInfo")?;
+    let mesh_schema = schema("MeshTopology")?;
+    let state_schema = schema("VesicleState")?;
+    let pair_schema = schema("PairState")?;
+    let solver_schema = schema("SolverStats")?;
+    let mut foxglove_schema = |s: Option<foxglove::Schema>| -> Result<u16, RecordError> {
+        let s = s.ok_or_else(|| RecordError::Encode {
+            message: "foxglove".into(),
+            detail: "the foxglove crate returned no schema".into(),
+        })?;
+        writer
+            .add_schema(&s.name, &s.encoding, &s.data)
+            .map_err(&write_err)
+    };
+    use foxglove::Encode as _;
+    let log_schema = foxglove_schema(foxglove::messages::Log::get_schema())?;
+    let scene_schema = foxglove_schema(foxglove::messages::SceneUpdate::get_schema())?;
+    let points_schema = foxglove_schema(foxglove::messages::PointCloud::get_schema())?;
+
+    let mut by_topic = BTreeMap::new();
+    let mut channel = |schema_id: u16, topic: String| -> Result<u16, RecordError> {
+        let id = writer
+            .add_channel(schema_id, &topic, "protobuf", &BTreeMap::new())
+            .map_err(&write_err)?;
+        by_topic.insert(topic, id);
+        Ok(id)
+    };
+    let run = channel(run_schema, topics::RUN.into())?;
+    let pair = channel(pair_schema, topics::PAIR.into())?;
+    let solver = channel(solver_schema, topics::SOLVER.into())?;
+    let log = channel(log_schema, topics::LOG.into())?;
+    let scene_channel = channel(scene_schema, topics::SCENE.into())?;
+    let mut mesh = Vec::new();
+    let mut state = Vec::new();
+    let mut points = Vec::new();
+    for i in 0..n_vesicles {
+        mesh.push(channel(mesh_schema, topics::mesh(i))?);
+        state.push(channel(state_schema, topics::state(i))?);
+        points.push(channel(points_schema, topics::points(i))?);
+    }
+    Ok(Channels {
+        run,
+        pair,
+        solver,
+        log,
+        scene: scene_channel,
+        mesh,
+        state,
+        points,
+        by_topic,
+    })
 }
