@@ -27,6 +27,11 @@ pub enum RunLogError {
     Convert { path: PathBuf, source: ConvertError },
     #[error("{path}: no {what}")]
     Missing { path: PathBuf, what: String },
+    #[error("{path} has {} damaged chunks, so a result would be computed over a gap: {}. Pass --allow-gaps to compute it from the intact chunks", damage.len(), damage.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; "))]
+    Gaps {
+        path: PathBuf,
+        damage: Vec<super::integrity::ChunkDamage>,
+    },
 }
 
 /// The mesh of one membrane as recorded: its connectivity and its record (reference
@@ -74,9 +79,17 @@ pub struct RunLog {
 
 impl RunLog {
     /// Opens the run log at `path` (a truncated log is recovered, see [`Log::warning`]),
-    /// checks that it is a vesipair run and reads its run record and scene.
-    pub fn open(path: &Path) -> Result<RunLog, RunLogError> {
+    /// checks that it is a vesipair run and reads its run record and scene. A log with
+    /// damaged chunks ([`Log::damage`]) is refused unless `allow_gaps`: what it lost would
+    /// be missing from any result.
+    pub fn open(path: &Path, allow_gaps: bool) -> Result<RunLog, RunLogError> {
         let log = Log::open(path)?;
+        if !allow_gaps && !log.damage().is_empty() {
+            return Err(RunLogError::Gaps {
+                path: path.to_path_buf(),
+                damage: log.damage().to_vec(),
+            });
+        }
         log.check_vesipair()
             .map_err(|source| RunLogError::NotARun {
                 path: path.to_path_buf(),
