@@ -193,6 +193,11 @@ impl Log {
         &self.damage
     }
 
+    /// Chunks in the chunk index (0 for a recovered log).
+    pub fn chunk_count(&self) -> usize {
+        self.summary.as_ref().map_or(0, |s| s.chunk_indexes.len())
+    }
+
     /// Whether the log has its summary section (and so a chunk index).
     pub fn is_indexed(&self) -> bool {
         self.summary.is_some()

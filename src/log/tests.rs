@@ -239,6 +239,13 @@ fn a_damaged_chunk_is_reported_with_its_steps_and_topics_and_skipped() {
             "{a}..={b} against {first}..={last}"
         );
         assert!(log.warning().is_some_and(|w| w.contains("damaged")));
+        // a tool refuses to compute over the gap unless asked
+        let refused = super::runlog::RunLog::open(&file.0, false).err().map(|e| e.to_string());
+        assert!(
+            refused.as_deref().is_some_and(|e| e.contains("--allow-gaps")),
+            "{refused:?}"
+        );
+        assert!(super::runlog::RunLog::open(&file.0, true).is_ok());
         // every other /pair message reads back exactly
         let read: Vec<v1::PairState> = log
             .frames::<v1::PairState>(topics::PAIR, Selection::All)
