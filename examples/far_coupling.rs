@@ -4,7 +4,7 @@
 //! coupling off (budget 0: the reference), at the default budget 1e-5 and at 1e-4.
 //!
 //! ```text
-//! cargo run --release --example far_coupling -- [--out docs/far_coupling] [--y0 0.1,0.5,1,3]
+//! cargo run --release --example far_coupling -- [--out docs/results/far_coupling] [--y0 0.1,0.5,1,3]
 //! ```
 //!
 //! Writes `OUT.csv` and `OUT.json`: per run the steps, the steps with the far coupling,

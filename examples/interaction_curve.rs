@@ -3,7 +3,7 @@
 //! relaxed vesicle's xy cross-section radius. Writes a CSV table, a JSON record of every
 //! run and an SVG chart beside the paper's empirical law (ξ = 0.92).
 //!
-//! cargo run --release --example interaction_curve -- --out docs/interaction_curve_ca50
+//! cargo run --release --example interaction_curve -- --out docs/results/interaction_curve_ca50
 //! (extra scene overrides: --set vesicle.mesh_level=4 --set time.dt=5e-5 ...;
 //! --logs DIR records each run's log as DIR/y0_over_r0_<value>.mcap)
 

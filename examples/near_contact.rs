@@ -2,7 +2,7 @@
 //! the gap between the membranes.
 //!
 //! ```text
-//! cargo run --release --example near_contact -- [--out docs/near_contact] [--levels 2,3] [--y0 0.1,0.25,0.5,1,1.5] [--x 5]
+//! cargo run --release --example near_contact -- [--out docs/results/near_contact] [--levels 2,3] [--y0 0.1,0.25,0.5,1,1.5] [--x 5]
 //! ```
 //!
 //! For each mesh level and initial offset y0 (z0 = 0, x from −X to +X, X = 5 a unless

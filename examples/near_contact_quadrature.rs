@@ -1,7 +1,7 @@
 //! Quadrature error near contact against adaptive refinement (issue 5, item 3).
 //!
 //! ```text
-//! cargo run --release --example near_contact_quadrature -- [--out docs/near_contact_quadrature] [--no-runs]
+//! cargo run --release --example near_contact_quadrature -- [--out docs/results/near_contact_quadrature] [--no-runs]
 //! ```
 //!
 //! The velocity one membrane induces on the other is integrated, for targets within

@@ -3,7 +3,7 @@
 //! dt, mesh level, point-sum precision, bending scheme).
 //!
 //! ```text
-//! cargo run --release --example pareto -- [--out docs/pareto] [--only LABEL,LABEL...] [--keep]
+//! cargo run --release --example pareto -- [--out docs/results/pareto] [--only LABEL,LABEL...] [--keep]
 //! ```
 //!
 //! The reference case is the default scene (ν = 0.95, Ca = 50, R12 from (−10, 0.5, 0) a

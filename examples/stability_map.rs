@@ -2,7 +2,7 @@
 //! the blow-up guard, against the h³ law of explicit bending.
 //!
 //! ```text
-//! cargo run --release --example stability_map -- [--levels 2,3,4] [--integrators euler,ab2] [--steps 300] [--out docs/stability_map]
+//! cargo run --release --example stability_map -- [--levels 2,3,4] [--integrators euler,ab2] [--steps 300] [--out docs/results/stability_map]
 //! ```
 //!
 //! For each level, one vesicle of the default scene (ν = 0.95, Ca = 50, its initial

@@ -457,7 +457,7 @@ impl LogCompression {
     }
 }
 
-/// What the run log records and how often (see README, "The log").
+/// What the run log records and how often (see docs/log-format.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Record {

@@ -2,7 +2,7 @@
 //! plus Foxglove viewer topics. The [`Recorder`] is an [`Observer`] of the run loop; the
 //! physics knows nothing of it.
 //!
-//! Conventions (README, "The log"): `log_time = publish_time = round(t · 1e9)` with `t`
+//! Conventions (docs/log-format.md): `log_time = publish_time = round(t · 1e9)` with `t`
 //! the simulation time in η a³/κ, `sequence = step`, and every message carries its exact
 //! step and time. The solver's thread builds and encodes a step's messages and hands them
 //! over in one batch; compression and writing run on a writer thread.

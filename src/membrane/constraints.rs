@@ -57,3 +57,39 @@ pub fn restore_area_and_volume(v: &mut Vesicle, fix_area: bool) {
             .for_each(|(x, (gv, ga))| *x += gv * alpha + ga * beta);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::prolate_vesicle;
+
+    #[test]
+    fn the_projection_restores_area_and_volume_to_round_off() {
+        let mut v = Vesicle::new(prolate_vesicle(3, 0.95, 1.0, 0.3).unwrap());
+        // a smooth perturbation that changes both by about 1 %
+        for p in &mut v.mesh.positions {
+            *p = Vec3::new(1.01 * p.x, p.y + 0.01 * p.x * p.z, 0.995 * p.z);
+        }
+        for fix_area in [true, false] {
+            let mut w = v.clone();
+            let before = w.geometry();
+            restore_area_and_volume(&mut w, fix_area);
+            let g = w.geometry();
+            let (da, dv) = (
+                g.area / w.reference_area - 1.0,
+                g.volume / w.reference_volume - 1.0,
+            );
+            println!(
+                "fix_area {fix_area}: area {:.1e} → {da:.1e}, volume {:.1e} → {dv:.1e}",
+                before.area / w.reference_area - 1.0,
+                before.volume / w.reference_volume - 1.0
+            );
+            assert!(dv.abs() < 1e-12);
+            if fix_area {
+                assert!(da.abs() < 1e-12);
+            } else {
+                assert!(da.abs() > 1e-4, "the area is left free: {da}");
+            }
+        }
+    }
+}

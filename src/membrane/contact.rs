@@ -280,3 +280,68 @@ pub fn overlap(vesicles: &[Vesicle]) -> Option<(usize, usize, usize, f64)> {
 pub fn overlapping(vesicles: &[Vesicle]) -> bool {
     overlap(vesicles).is_some()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::icosphere;
+
+    /// Two unit spheres (level 2) whose centres are `distance` apart along x.
+    fn pair(distance: f64) -> Vec<Vesicle> {
+        let a = Vesicle::new(icosphere(2).unwrap());
+        let mut b = a.clone();
+        b.translate(Vec3::new(distance, 0.0, 0.0));
+        vec![a, b]
+    }
+
+    #[test]
+    fn the_repulsion_pushes_apart_and_exerts_no_net_force() {
+        let h = pair(3.0)[0].geometry().mean_edge;
+        let ves = pair(2.0 + 0.5 * h);
+        let geoms: Vec<Geometry> = ves.iter().map(|v| v.geometry()).collect();
+        let pairs = contact_pairs(&ves, &geoms, 1.0, 1.0);
+        assert!(!pairs.is_empty());
+        let n = 2 * ves[0].mesh.n_vertices();
+        let mut forces = vec![Vec3::zeros(); n];
+        add_contact_forces(&pairs, &mut forces);
+        let total: Vec3 = forces.iter().sum();
+        let on_first: Vec3 = forces[..n / 2].iter().sum();
+        println!("net contact force {:.1e}, on the first sphere {on_first:?}", total.norm());
+        assert!(total.norm() < 1e-12 * on_first.norm());
+        // the first sphere, on the left, is pushed to the left
+        assert!(on_first.x < 0.0 && on_first.x.abs() > 10.0 * on_first.yz().norm());
+        // out of range: nothing
+        let far = pair(2.0 + 1.5 * h);
+        let geoms: Vec<Geometry> = far.iter().map(|v| v.geometry()).collect();
+        assert!(contact_pairs(&far, &geoms, 1.0, 1.0).is_empty());
+    }
+
+    #[test]
+    fn the_gap_is_bounded_below_by_the_bounding_spheres_and_overlap_is_found() {
+        for distance in [2.05, 2.5, 4.0] {
+            let ves = pair(distance);
+            let (ga, gb) = (ves[0].geometry(), ves[1].geometry());
+            let gap = min_gap(&ves);
+            let bound = bounding_gap(&ves[0], &ga, &ves[1], &gb);
+            assert!(bound <= gap + 1e-12, "{bound} > {gap}");
+            assert!(gap >= distance - 2.0 - 1e-12 && gap < distance, "{gap}");
+            assert!(overlap(&ves).is_none() && !overlapping(&ves));
+        }
+        let overlapping_pair = pair(1.8);
+        let (i, a, b, depth) = overlap(&overlapping_pair).expect("overlap found");
+        assert!(a != b && depth > 0.0 && depth < 0.25, "vertex {i}: depth {depth}");
+    }
+
+    #[test]
+    fn separation_moves_vertices_out_to_the_distance() {
+        let h = pair(3.0)[0].geometry().mean_edge;
+        let mut ves = pair(1.95);
+        let moved = separate_membranes(&mut ves, 0.2 * h);
+        assert!(moved > 0);
+        // again: what was moved now lies outside
+        let again = separate_membranes(&mut ves.clone(), 0.1 * h);
+        println!("moved {moved} vertices, then {again}");
+        assert!(again < moved, "{again} of {moved}");
+        assert_eq!(separate_membranes(&mut pair(2.5), 0.2 * h), 0);
+    }
+}
