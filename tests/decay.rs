@@ -5,7 +5,7 @@ use vesipair::membrane::bending::BendingScheme;
 use vesipair::membrane::tension::TensionOptions;
 use vesipair::membrane::Vesicle;
 use vesipair::mesh::icosphere;
-use vesipair::sim::{Guard, Simulation, State, StepParams};
+use vesipair::sim::{Simulation, State, StepParams};
 use vesipair::stokes::QuadratureOptions;
 
 fn zonal(l: usize, z: f64) -> f64 {
@@ -16,6 +16,8 @@ fn zonal(l: usize, z: f64) -> f64 {
     }
 }
 
+/// The default parameters with the settings of a single near-sphere under local
+/// inextensibility: imposed mean tension, f64 sums, mesh smoothing, no contact, Euler.
 pub fn params(capillary: f64, dt: f64, bending: BendingScheme) -> StepParams {
     StepParams {
         capillary,
@@ -26,25 +28,13 @@ pub fn params(capillary: f64, dt: f64, bending: BendingScheme) -> StepParams {
             pin_mean: true,
             ..Default::default()
         },
-        area_relaxation_time: 0.05,
         mesh_regularization: 1.0,
         contact_range: 0.0,
         contact_strength: 0.0,
-        volume_correction: true,
         preconditioner_refresh: 50,
-        preconditioner_iterations: 6,
-        tension_extrapolation: true,
         integrator: vesipair::sim::Integrator::Euler,
-        implicit: Default::default(),
-        contact_dt: 0.0,
         far_tolerance: 0.0,
-        quadrature_drift: 0.02,
-        guard: Guard {
-            max_velocity: 1e3,
-            min_angle: 5f64.to_radians(),
-            min_gap: 0.0,
-            oscillation_steps: 8,
-        },
+        ..StepParams::default()
     }
 }
 

@@ -7,7 +7,7 @@
 //! step and time. The solver's thread builds and encodes a step's messages and hands them
 //! over in one batch; compression and writing run on a writer thread.
 
-use crate::config::{LogCompression, Scene};
+use crate::config::{LogCompression, Record, Scene};
 use crate::log::proto::{self, v1};
 use crate::mesh::geometry::Moments;
 use crate::mesh::{Topology, Vec3};
@@ -55,30 +55,6 @@ pub enum RecordError {
     Encode { message: String, detail: String },
 }
 
-/// How often and how the log is written ([`crate::config::Record`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RecordOptions {
-    pub every: u64,
-    pub viz_every: u64,
-    pub checkpoint_every: u64,
-    pub flush_seconds: f64,
-    pub compression: crate::config::LogCompression,
-    pub compression_level: u32,
-}
-
-impl From<&crate::config::Record> for RecordOptions {
-    fn from(r: &crate::config::Record) -> Self {
-        RecordOptions {
-            every: r.every,
-            viz_every: r.viz_every,
-            checkpoint_every: r.checkpoint_every,
-            flush_seconds: r.flush_seconds,
-            compression: r.compression,
-            compression_level: r.compression_level,
-        }
-    }
-}
-
 /// The `summary` metadata record of a run: `status` (complete, interrupted, failed) and,
 /// for a completed run, every field of its [`crate::protocol::PairSummary`] as text.
 pub fn summary_record(
@@ -110,7 +86,8 @@ struct Channels {
 /// Writes a pair run to an MCAP log; see the module documentation.
 pub struct Recorder {
     path: PathBuf,
-    options: RecordOptions,
+    /// How often and how the log is written (the scene's `[record]`).
+    options: Record,
     channels: Channels,
     colors: TensionColors,
     sender: Option<SyncSender<Command>>,
@@ -164,7 +141,7 @@ impl Recorder {
         n_vesicles: usize,
         colors: TensionColors,
     ) -> Result<Recorder, RecordError> {
-        let options = RecordOptions::from(&scene.record);
+        let options = scene.record.clone();
         let mut writer = open_writer(path, &options)?;
         write_run_records(&mut writer, path, scene, colors)?;
         let channels = register_channels(&mut writer, path, n_vesicles)?;
@@ -503,7 +480,7 @@ fn write_error(path: &Path) -> impl Fn(mcap::McapError) -> RecordError + '_ {
 
 /// Creates the file at `path` and its MCAP writer with the chunk compression of
 /// `options` (1 MiB chunks).
-fn open_writer(path: &Path, options: &RecordOptions) -> Result<McapWriter, RecordError> {
+fn open_writer(path: &Path, options: &Record) -> Result<McapWriter, RecordError> {
     let file = File::create(path).map_err(|source| RecordError::Create {
         path: path.to_path_buf(),
         source,
