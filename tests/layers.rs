@@ -48,7 +48,10 @@ fn code_lines(text: &str) -> Vec<(usize, String)> {
         let t = line.trim_start();
         if t.starts_with("#[cfg(test)]") {
             // the unit tests close the file in this code base
-            if lines.peek().is_some_and(|(_, l)| l.trim_start().starts_with("mod tests")) {
+            if lines
+                .peek()
+                .is_some_and(|(_, l)| l.trim_start().starts_with("mod tests"))
+            {
                 break;
             }
             continue;
@@ -127,7 +130,10 @@ fn every_module_uses_only_the_layers_below_it() {
             continue;
         }
         let Some(own) = layer_of(&module) else {
-            violations.push(format!("src/{}: module `{module}` is in no layer of LAYERS", rel.display()));
+            violations.push(format!(
+                "src/{}: module `{module}` is in no layer of LAYERS",
+                rel.display()
+            ));
             continue;
         };
         let text = std::fs::read_to_string(file).expect("readable");
@@ -150,8 +156,15 @@ fn every_module_uses_only_the_layers_below_it() {
         }
     }
     println!("module dependencies (uses): {edges:?}");
-    assert!(edges.len() > 20, "the scan found too few dependencies: {edges:?}");
-    assert!(violations.is_empty(), "layering violated:\n{}", violations.join("\n"));
+    assert!(
+        edges.len() > 20,
+        "the scan found too few dependencies: {edges:?}"
+    );
+    assert!(
+        violations.is_empty(),
+        "layering violated:\n{}",
+        violations.join("\n")
+    );
 }
 
 #[test]
@@ -175,6 +188,9 @@ fn the_offline_tools_neither_simulate_nor_run_the_protocol() {
 #[test]
 fn the_scan_sees_use_groups_paths_and_skips_comments_and_tests() {
     let text = "use crate::{mesh::Vec3, sim};\n// crate::log in a comment\nfn f() { crate::flow::add_shear(); }\n#[cfg(test)]\nmod tests {\n    use crate::sweep;\n}\n";
-    let used: Vec<String> = used_modules(text, "crate").into_iter().map(|(_, m)| m).collect();
+    let used: Vec<String> = used_modules(text, "crate")
+        .into_iter()
+        .map(|(_, m)| m)
+        .collect();
     assert_eq!(used, ["mesh", "sim", "flow"]);
 }

@@ -1,10 +1,10 @@
-//! What every offline tool shares: opening a log with its recovery warning, and writing
-//! CSV, JSON and SVG outputs.
+//! What every offline tool shares: the `--allow-gaps` option, opening a run log with its
+//! warnings, and writing CSV, JSON and SVG outputs.
 #![allow(dead_code)]
 
 use anyhow::{Context, Result};
 use std::path::Path;
-use vesipair::log::reader::Log;
+use vesipair::log::runlog::RunLog;
 
 /// Restores the default SIGPIPE action, so that output piped into `head` ends the tool
 /// quietly instead of a panic in `println!`.
@@ -16,16 +16,31 @@ pub fn quiet_broken_pipe() {
     }
 }
 
-/// Opens `path`, printing the recovery warning of a truncated log, and checks that it is
-/// a vesipair pair log.
-pub fn open_log(path: &Path) -> Result<Log> {
-    let log = Log::open(path)?;
-    if let Some(w) = log.warning() {
-        eprintln!("warning: {}: {w}", path.display());
+/// The option every tool has for a log with damaged chunks.
+#[derive(clap::Args)]
+pub struct GapOption {
+    /// Compute over the intact chunks of a log with damaged chunks (reported on stderr);
+    /// without it such a log is refused.
+    #[arg(long)]
+    pub allow_gaps: bool,
+}
+
+/// Opens the run log at `path` as a [`RunLog`] (refused if it has damaged chunks, unless
+/// `allow_gaps`), and prints on stderr what the tool's results will lack: the recovery
+/// warning of a truncated log, or each damaged chunk (whose messages every read skips).
+pub fn open_run(path: &Path, allow_gaps: bool) -> Result<RunLog> {
+    let run = RunLog::open(path, allow_gaps)?;
+    let damage = run.log().damage();
+    if damage.is_empty() {
+        if let Some(w) = run.warning() {
+            eprintln!("warning: {}: {w}", path.display());
+        }
     }
-    log.check_vesipair()
-        .with_context(|| format!("{} is not a vesipair run log", path.display()))?;
-    Ok(log)
+    // the warning of a log with damaged chunks only names the first of them
+    for d in damage {
+        eprintln!("warning: {}: {d}", path.display());
+    }
+    Ok(run)
 }
 
 /// Writes `text` to `path`, naming the file in any error.
@@ -61,58 +76,6 @@ pub fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     }
     let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
     (lo - pad, hi + pad)
-}
-
-/// R12 along a run: the initial R12 of `/run` (step 0, gap unknown: ∞) followed by
-/// every `/pair` message.
-pub fn pair_samples(log: &Log) -> Result<Vec<vesipair::analysis::displacement::PairSample>> {
-    use vesipair::analysis::displacement::PairSample;
-    use vesipair::log::format::topics;
-    use vesipair::log::proto::v1;
-    let info = run_info(log)?;
-    let r = info.r12_initial.unwrap_or_default();
-    let mut out = vec![PairSample {
-        step: 0,
-        time: 0.0,
-        r12: [r.x, r.y, r.z],
-        min_gap: f64::INFINITY,
-    }];
-    for f in log.require::<v1::PairState>(topics::PAIR)? {
-        let p = f.message;
-        let r = p.r12.unwrap_or_default();
-        out.push(PairSample {
-            step: p.step,
-            time: p.time,
-            r12: [r.x, r.y, r.z],
-            min_gap: p.min_gap,
-        });
-    }
-    Ok(out)
-}
-
-/// The run's `/run` record.
-pub fn run_info(log: &Log) -> Result<vesipair::log::proto::v1::RunInfo> {
-    use vesipair::log::format::topics;
-    use vesipair::log::proto::v1;
-    log.require::<v1::RunInfo>(topics::RUN)?
-        .pop()
-        .map(|f| f.message)
-        .with_context(|| format!("{}: no /run record", log.path().display()))
-}
-
-/// A scene parameter of the run (metadata record `run`), parsed as a number.
-pub fn run_number(log: &Log, key: &str) -> Result<f64> {
-    log.metadata("run")
-        .and_then(|m| m.get(key))
-        .and_then(|v| v.parse::<f64>().ok())
-        .with_context(|| format!("{}: run parameter {key} missing", log.path().display()))
-}
-
-/// Whether the run finished (metadata `summary` status `complete`).
-pub fn completed(log: &Log) -> bool {
-    log.metadata("summary")
-        .and_then(|m| m.get("status"))
-        .is_some_and(|s| s == "complete")
 }
 
 /// At most about `max` of `points`, evenly spread, first and last kept: chart series stay

@@ -10,11 +10,12 @@ mod common;
 use anyhow::{Context, Result};
 use clap::Parser;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use vesipair::analysis::diffusion::{
     by_region, integrand, tail, total, Coefficients, Sample, Tail,
 };
 use vesipair::analysis::displacement::displacement;
+use vesipair::log::format::RunStatus;
 use vesipair::plot::ValueMap;
 use vesipair::sweep::{Manifest, Region};
 
@@ -39,6 +40,8 @@ struct Args {
     /// estimates the tail beyond the lattice.
     #[arg(long, value_name = "B", default_value_t = 4.0)]
     tail_min_distance: f64,
+    #[command(flatten)]
+    gaps: common::GapOption,
 }
 
 /// One point of the sweep with what its log gave.
@@ -61,11 +64,55 @@ struct Group {
     tail: Option<Tail>,
 }
 
+impl Group {
+    fn new(capillary: f64, reduced_volume: f64) -> Group {
+        Group {
+            capillary,
+            reduced_volume,
+            rows: Vec::new(),
+            samples: Vec::new(),
+            regions: BTreeMap::new(),
+            total: Coefficients::default(),
+            tail: None,
+        }
+    }
+
+    /// The coefficients per region and in total, and the tail beyond the lattice of
+    /// `side` (a) from the points at least `tail_min_distance` (a) out.
+    fn integrate(&mut self, side: f64, tail_min_distance: f64) {
+        self.regions = by_region(&self.samples);
+        self.total = total(&self.samples, &self.regions);
+        self.tail = tail(&self.samples, side, tail_min_distance);
+    }
+}
+
 fn main() -> Result<()> {
     common::quiet_broken_pipe();
     let args = Args::parse();
     let manifest = Manifest::load(&args.dir)?;
-    let side = manifest
+    let side = lattice_side(&manifest);
+    let mut groups = read_groups(&args.dir, &manifest, args.gaps.allow_gaps);
+    for g in &mut groups {
+        g.integrate(side, args.tail_min_distance);
+    }
+    for g in &groups {
+        print_group(g, side, args.tail_min_distance);
+    }
+    if let Some(path) = &args.csv {
+        write_csv(path, &groups)?;
+    }
+    if let Some(path) = &args.json {
+        write_json(path, &args.dir, &groups)?;
+    }
+    if let Some(path) = &args.plot {
+        write_plots(path, &groups, side)?;
+    }
+    Ok(())
+}
+
+/// Side (a) of the square the sweep's regions cover.
+fn lattice_side(manifest: &Manifest) -> f64 {
+    manifest
         .spec
         .regions
         .iter()
@@ -74,214 +121,199 @@ fn main() -> Result<()> {
             Region::B => 4.0,
             Region::C => 8.0,
         })
-        .fold(0.0, f64::max);
+        .fold(0.0, f64::max)
+}
 
-    // group the points by (Ca, ν), in manifest order
+/// The points of the sweep in `dir` with what their logs give, grouped by (Ca, ν) in
+/// manifest order.
+fn read_groups(dir: &Path, manifest: &Manifest, allow_gaps: bool) -> Vec<Group> {
     let mut groups: Vec<Group> = Vec::new();
     for p in &manifest.points {
-        let log_path = args.dir.join(&p.log);
-        let (delta, problem) = if !log_path.exists() {
-            (None, Some("no log (not run yet)".to_string()))
-        } else {
-            match read_delta(&log_path) {
-                Ok((d, true)) => (Some(d), None),
-                Ok((_, false)) => (None, Some(status_note(&log_path))),
-                Err(e) => (None, Some(format!("{e:#}"))),
-            }
-        };
-        let g = match groups
-            .iter_mut()
+        let (delta, problem) = read_point(&dir.join(&p.log), allow_gaps);
+        let k = match groups
+            .iter()
             .position(|g| g.capillary == p.capillary && g.reduced_volume == p.reduced_volume)
         {
-            Some(k) => &mut groups[k],
+            Some(k) => k,
             None => {
-                groups.push(Group {
-                    capillary: p.capillary,
-                    reduced_volume: p.reduced_volume,
-                    rows: Vec::new(),
-                    samples: Vec::new(),
-                    regions: BTreeMap::new(),
-                    total: Coefficients::default(),
-                    tail: None,
-                });
-                groups.last_mut().context("a group was just added")?
+                groups.push(Group::new(p.capillary, p.reduced_volume));
+                groups.len() - 1
             }
         };
-        g.rows.push(PointRow {
+        groups[k].rows.push(PointRow {
             id: p.id.clone(),
             y0: p.y0,
             z0: p.z0,
             delta,
             problem,
         });
-        g.samples.push(Sample {
+        groups[k].samples.push(Sample {
             y0: p.y0,
             z0: p.z0,
             weights: p.weights.clone(),
             delta,
         });
     }
-    for g in &mut groups {
-        g.regions = by_region(&g.samples);
-        g.total = total(&g.samples, &g.regions);
-        g.tail = tail(&g.samples, side, args.tail_min_distance);
-    }
-
-    for g in &groups {
-        print_group(g, side, args.tail_min_distance);
-    }
-
-    if let Some(path) = &args.csv {
-        let header = [
-            "capillary",
-            "reduced_volume",
-            "region",
-            "f_y",
-            "f_z",
-            "points",
-            "missing",
-            "paper_f_y",
-            "paper_f_z",
-        ];
-        let mut table = Vec::new();
-        for g in &groups {
-            let mut row = |name: String, c: &Coefficients, paper: Option<(f64, f64)>| {
-                table.push(vec![
-                    g.capillary.to_string(),
-                    g.reduced_volume.to_string(),
-                    name,
-                    format!("{:.6e}", c.f_y),
-                    format!("{:.6e}", c.f_z),
-                    c.points.to_string(),
-                    c.missing.to_string(),
-                    paper.map_or(String::new(), |p| p.0.to_string()),
-                    paper.map_or(String::new(), |p| p.1.to_string()),
-                ]);
-            };
-            for (r, c) in &g.regions {
-                row(r.to_string(), c, Some(r.paper_values()));
-            }
-            row("total".into(), &g.total, Some((0.032, 0.011)));
-            if let Some(t) = &g.tail {
-                let c = Coefficients {
-                    f_y: t.f_y,
-                    f_z: t.f_z,
-                    points: t.points,
-                    missing: 0,
-                };
-                row("tail".into(), &c, None);
-            }
-        }
-        common::write_csv(path, &header, &table)?;
-    }
-    if let Some(path) = &args.json {
-        let groups_json: Vec<serde_json::Value> = groups
-            .iter()
-            .map(|g| {
-                let regions: BTreeMap<String, serde_json::Value> = g
-                    .regions
-                    .iter()
-                    .map(|(r, c)| {
-                        (
-                            r.to_string(),
-                            serde_json::json!({
-                                "f_y": c.f_y, "f_z": c.f_z, "points": c.points, "missing": c.missing,
-                                "paper_f_y": r.paper_values().0, "paper_f_z": r.paper_values().1,
-                            }),
-                        )
-                    })
-                    .collect();
-                let points: Vec<serde_json::Value> = g
-                    .rows
-                    .iter()
-                    .map(|r| {
-                        serde_json::json!({
-                            "id": r.id, "y0": r.y0, "z0": r.z0,
-                            "delta_y": r.delta.map(|d| d.0), "delta_z": r.delta.map(|d| d.1),
-                            "problem": r.problem,
-                        })
-                    })
-                    .collect();
-                serde_json::json!({
-                    "capillary": g.capillary, "reduced_volume": g.reduced_volume,
-                    "regions": regions,
-                    "total": {"f_y": g.total.f_y, "f_z": g.total.f_z, "points": g.total.points, "missing": g.total.missing},
-                    "paper_total_f_y": 0.032,
-                    "tail": g.tail.map(|t| serde_json::json!({
-                        "c1": t.c1, "c2": t.c2, "points": t.points, "rms_residual": t.rms_residual,
-                        "outside_side": t.side, "f_z_y_min": t.y_min, "f_y": t.f_y, "f_z": t.f_z,
-                        "law": "delta_y = (c1 b^2 + c2 y0^2)/b^4, delta_z = delta_y z0/y0",
-                    })),
-                    "points": points,
-                })
-            })
-            .collect();
-        common::write_json(
-            path,
-            &serde_json::json!({
-                "sweep": args.dir.display().to_string(),
-                "formula": "f_alpha = (3/(2 pi)) sum_points w (delta_alpha/2)^2 y0 (trapezoid rule; lengths in a)",
-                "groups": groups_json,
-            }),
-        )?;
-    }
-    if let Some(path) = &args.plot {
-        for (k, g) in groups.iter().enumerate() {
-            let file = if k == 0 {
-                path.clone()
-            } else {
-                let stem = path
-                    .file_stem()
-                    .map_or("diffusion".into(), |s| s.to_string_lossy());
-                path.with_file_name(format!("{stem}-{}.svg", k + 1))
-            };
-            let map = ValueMap {
-                title: format!(
-                    "(Δy/2)²·y0 over the initial offsets, Ca = {}, ν = {}",
-                    g.capillary, g.reduced_volume
-                ),
-                x_label: "y0 (a)".into(),
-                y_label: "z0 (a)".into(),
-                x_range: (-0.2, side + 0.2),
-                y_range: (-0.2, side + 0.2),
-                points: g
-                    .rows
-                    .iter()
-                    .map(|r| {
-                        (
-                            r.y0,
-                            r.z0,
-                            r.delta.map_or(f64::NAN, |d| integrand(d.0, r.y0)),
-                        )
-                    })
-                    .collect(),
-                value_label: "(Δy/2)² y0 (a³), log scale".into(),
-                decades: 5.0,
-            };
-            common::write(&file, &map.to_svg())?;
-        }
-    }
-    Ok(())
+    groups
 }
 
-/// Δy, Δz (a) of a log from its recorded R12, and whether the run completed.
-fn read_delta(path: &std::path::Path) -> Result<((f64, f64), bool)> {
-    let log = common::open_log(path)?;
-    let samples = common::pair_samples(&log)?;
+/// Δy, Δz (a) of the point whose log is at `path`, or why there is none.
+fn read_point(path: &Path, allow_gaps: bool) -> (Option<(f64, f64)>, Option<String>) {
+    if !path.exists() {
+        return (None, Some("no log (not run yet)".to_string()));
+    }
+    match read_delta(path, allow_gaps) {
+        Ok((d, Some(RunStatus::Complete))) => (Some(d), None),
+        Ok((_, Some(status))) => (None, Some(format!("run {status} (not complete)"))),
+        Ok((_, None)) => (
+            None,
+            Some("run not finished (no summary: still running or killed)".into()),
+        ),
+        Err(e) => (None, Some(format!("{e:#}"))),
+    }
+}
+
+/// Δy, Δz (a) of a log from its recorded R12, and how the run ended.
+fn read_delta(path: &Path, allow_gaps: bool) -> Result<((f64, f64), Option<RunStatus>)> {
+    let run = common::open_run(path, allow_gaps)?;
+    let samples = run.pair_samples()?;
     let d = displacement(&samples)
         .with_context(|| format!("{}: fewer than two recorded steps", path.display()))?;
-    Ok(((d.delta_y, d.delta_z), common::completed(&log)))
+    Ok(((d.delta_y, d.delta_z), run.status()))
 }
 
-/// Why a readable log gives no displacement: its summary status.
-fn status_note(path: &std::path::Path) -> String {
-    let status = vesipair::log::reader::Log::open(path)
-        .ok()
-        .and_then(|l| l.metadata("summary").and_then(|m| m.get("status")).cloned());
-    match status {
-        Some(s) => format!("run {s} (not complete)"),
-        None => "run not finished (no summary: still running or killed)".into(),
+fn write_csv(path: &Path, groups: &[Group]) -> Result<()> {
+    let header = [
+        "capillary",
+        "reduced_volume",
+        "region",
+        "f_y",
+        "f_z",
+        "points",
+        "missing",
+        "paper_f_y",
+        "paper_f_z",
+    ];
+    let mut table = Vec::new();
+    for g in groups {
+        let mut row = |name: String, c: &Coefficients, paper: Option<(f64, f64)>| {
+            table.push(vec![
+                g.capillary.to_string(),
+                g.reduced_volume.to_string(),
+                name,
+                format!("{:.6e}", c.f_y),
+                format!("{:.6e}", c.f_z),
+                c.points.to_string(),
+                c.missing.to_string(),
+                paper.map_or(String::new(), |p| p.0.to_string()),
+                paper.map_or(String::new(), |p| p.1.to_string()),
+            ]);
+        };
+        for (r, c) in &g.regions {
+            row(r.to_string(), c, Some(r.paper_values()));
+        }
+        row("total".into(), &g.total, Some((0.032, 0.011)));
+        if let Some(t) = &g.tail {
+            let c = Coefficients {
+                f_y: t.f_y,
+                f_z: t.f_z,
+                points: t.points,
+                missing: 0,
+            };
+            row("tail".into(), &c, None);
+        }
     }
+    common::write_csv(path, &header, &table)
+}
+
+fn write_json(path: &Path, dir: &Path, groups: &[Group]) -> Result<()> {
+    let groups_json: Vec<serde_json::Value> = groups.iter().map(group_json).collect();
+    common::write_json(
+        path,
+        &serde_json::json!({
+            "sweep": dir.display().to_string(),
+            "formula": "f_alpha = (3/(2 pi)) sum_points w (delta_alpha/2)^2 y0 (trapezoid rule; lengths in a)",
+            "groups": groups_json,
+        }),
+    )
+}
+
+fn group_json(g: &Group) -> serde_json::Value {
+    let regions: BTreeMap<String, serde_json::Value> = g
+        .regions
+        .iter()
+        .map(|(r, c)| {
+            (
+                r.to_string(),
+                serde_json::json!({
+                    "f_y": c.f_y, "f_z": c.f_z, "points": c.points, "missing": c.missing,
+                    "paper_f_y": r.paper_values().0, "paper_f_z": r.paper_values().1,
+                }),
+            )
+        })
+        .collect();
+    let points: Vec<serde_json::Value> = g
+        .rows
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "id": r.id, "y0": r.y0, "z0": r.z0,
+                "delta_y": r.delta.map(|d| d.0), "delta_z": r.delta.map(|d| d.1),
+                "problem": r.problem,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "capillary": g.capillary, "reduced_volume": g.reduced_volume,
+        "regions": regions,
+        "total": {"f_y": g.total.f_y, "f_z": g.total.f_z, "points": g.total.points, "missing": g.total.missing},
+        "paper_total_f_y": 0.032,
+        "tail": g.tail.map(|t| serde_json::json!({
+            "c1": t.c1, "c2": t.c2, "points": t.points, "rms_residual": t.rms_residual,
+            "outside_side": t.side, "f_z_y_min": t.y_min, "f_y": t.f_y, "f_z": t.f_z,
+            "law": "delta_y = (c1 b^2 + c2 y0^2)/b^4, delta_z = delta_y z0/y0",
+        })),
+        "points": points,
+    })
+}
+
+/// One map per group: `path` for the first, `STEM-2.svg` … beside it for the others.
+fn write_plots(path: &Path, groups: &[Group], side: f64) -> Result<()> {
+    for (k, g) in groups.iter().enumerate() {
+        let file = if k == 0 {
+            path.to_path_buf()
+        } else {
+            let stem = path
+                .file_stem()
+                .map_or("diffusion".into(), |s| s.to_string_lossy());
+            path.with_file_name(format!("{stem}-{}.svg", k + 1))
+        };
+        let map = ValueMap {
+            title: format!(
+                "(Δy/2)²·y0 over the initial offsets, Ca = {}, ν = {}",
+                g.capillary, g.reduced_volume
+            ),
+            x_label: "y0 (a)".into(),
+            y_label: "z0 (a)".into(),
+            x_range: (-0.2, side + 0.2),
+            y_range: (-0.2, side + 0.2),
+            points: g
+                .rows
+                .iter()
+                .map(|r| {
+                    (
+                        r.y0,
+                        r.z0,
+                        r.delta.map_or(f64::NAN, |d| integrand(d.0, r.y0)),
+                    )
+                })
+                .collect(),
+            value_label: "(Δy/2)² y0 (a³), log scale".into(),
+            decades: 5.0,
+        };
+        common::write(&file, &map.to_svg())?;
+    }
+    Ok(())
 }
 
 fn print_group(g: &Group, side: f64, min_distance: f64) {

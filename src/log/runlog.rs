@@ -19,12 +19,12 @@ use std::sync::Arc;
 pub enum RunLogError {
     #[error(transparent)]
     Read(#[from] ReplayError),
-    #[error("{path} is not a vesipair run log: {source}")]
-    NotARun { path: PathBuf, source: ReplayError },
-    #[error("{path}: the scene recorded in /run does not read: {source}")]
-    Scene { path: PathBuf, source: SceneError },
-    #[error("{path}: {source}")]
-    Convert { path: PathBuf, source: ConvertError },
+    #[error("{path} is not a vesipair run log: {cause}")]
+    NotARun { path: PathBuf, cause: ReplayError },
+    #[error("{path}: the scene recorded in /run does not read: {cause}")]
+    Scene { path: PathBuf, cause: SceneError },
+    #[error("{path}: {cause}")]
+    Convert { path: PathBuf, cause: ConvertError },
     #[error("{path}: no {what}")]
     Missing { path: PathBuf, what: String },
     #[error("{path} has {} damaged chunks, so a result would be computed over a gap: {}. Pass --allow-gaps to compute it from the intact chunks", damage.len(), damage.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; "))]
@@ -90,11 +90,10 @@ impl RunLog {
                 damage: log.damage().to_vec(),
             });
         }
-        log.check_vesipair()
-            .map_err(|source| RunLogError::NotARun {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        log.check_vesipair().map_err(|cause| RunLogError::NotARun {
+            path: path.to_path_buf(),
+            cause,
+        })?;
         let info = log
             .require::<v1::RunInfo>(topics::RUN)?
             .pop()
@@ -104,9 +103,9 @@ impl RunLog {
                 what: "/run record".into(),
             })?;
         let scene =
-            Scene::from_toml_str(&info.scene_toml, &[]).map_err(|source| RunLogError::Scene {
+            Scene::from_toml_str(&info.scene_toml, &[]).map_err(|cause| RunLogError::Scene {
                 path: path.to_path_buf(),
-                source,
+                cause,
             })?;
         Ok(RunLog { log, info, scene })
     }
@@ -161,9 +160,9 @@ impl RunLog {
             .map(|f| f.message)
             .ok_or_else(|| self.missing(format!("mesh topology of vesicle {vesicle}")))?;
         let topology =
-            convert::topology(vesicle, &record).map_err(|source| RunLogError::Convert {
+            convert::topology(vesicle, &record).map_err(|cause| RunLogError::Convert {
                 path: self.path().to_path_buf(),
-                source,
+                cause,
             })?;
         Ok(RecordedMesh {
             topology: Arc::new(topology),

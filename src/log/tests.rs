@@ -240,9 +240,13 @@ fn a_damaged_chunk_is_reported_with_its_steps_and_topics_and_skipped() {
         );
         assert!(log.warning().is_some_and(|w| w.contains("damaged")));
         // a tool refuses to compute over the gap unless asked
-        let refused = super::runlog::RunLog::open(&file.0, false).err().map(|e| e.to_string());
+        let refused = super::runlog::RunLog::open(&file.0, false)
+            .err()
+            .map(|e| e.to_string());
         assert!(
-            refused.as_deref().is_some_and(|e| e.contains("--allow-gaps")),
+            refused
+                .as_deref()
+                .is_some_and(|e| e.contains("--allow-gaps")),
             "{refused:?}"
         );
         assert!(super::runlog::RunLog::open(&file.0, true).is_ok());

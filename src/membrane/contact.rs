@@ -306,7 +306,10 @@ mod tests {
         add_contact_forces(&pairs, &mut forces);
         let total: Vec3 = forces.iter().sum();
         let on_first: Vec3 = forces[..n / 2].iter().sum();
-        println!("net contact force {:.1e}, on the first sphere {on_first:?}", total.norm());
+        println!(
+            "net contact force {:.1e}, on the first sphere {on_first:?}",
+            total.norm()
+        );
         assert!(total.norm() < 1e-12 * on_first.norm());
         // the first sphere, on the left, is pushed to the left
         assert!(on_first.x < 0.0 && on_first.x.abs() > 10.0 * on_first.yz().norm());
@@ -329,7 +332,10 @@ mod tests {
         }
         let overlapping_pair = pair(1.8);
         let (i, a, b, depth) = overlap(&overlapping_pair).expect("overlap found");
-        assert!(a != b && depth > 0.0 && depth < 0.25, "vertex {i}: depth {depth}");
+        assert!(
+            a != b && depth > 0.0 && depth < 0.25,
+            "vertex {i}: depth {depth}"
+        );
     }
 
     #[test]
