@@ -22,6 +22,11 @@ impl Drop for TempFile {
 /// Records `steps` steps with states every 3 steps, viewer topics every 5, checkpoints
 /// every 10, and a chunk per message (so that range selection has chunks to skip).
 fn recorded_log(name: &str, steps: u64) -> (TempFile, Vec<v1::PairState>) {
+    recorded_log_with(name, steps, &[])
+}
+
+/// [`recorded_log`] with further scene overrides.
+fn recorded_log_with(name: &str, steps: u64, extra: &[&str]) -> (TempFile, Vec<v1::PairState>) {
     let path = std::env::temp_dir().join(format!("vesipair-{name}-{}.mcap", std::process::id()));
     let set: Vec<String> = [
         "vesicle.mesh_level=2",
@@ -32,6 +37,7 @@ fn recorded_log(name: &str, steps: u64) -> (TempFile, Vec<v1::PairState>) {
         "record.flush_seconds=1e-9",
     ]
     .iter()
+    .chain(extra)
     .map(|s| s.to_string())
     .collect();
     let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &set).expect("scene");
@@ -192,9 +198,18 @@ fn chunk_steps(bytes: &[u8]) -> Vec<(u64, BTreeMap<u64, ()>, Vec<String>)> {
         .collect()
 }
 
+/// Flipped bytes in one chunk: an LZ4 chunk (its decompression fails) and an
+/// uncompressed one (only its CRC shows the damage).
 #[test]
 fn a_damaged_chunk_is_reported_with_its_steps_and_topics_and_skipped() {
-    let (file, pairs) = recorded_log("damaged", 24);
+    for compression in ["lz4", "none"] {
+        let setting = format!("record.compression={compression}");
+        let (file, pairs) = recorded_log_with(&format!("damaged-{compression}"), 24, &[&setting]);
+        damaged_chunk_case(&file, &pairs, compression);
+    }
+}
+
+fn damaged_chunk_case(file: &TempFile, pairs: &[v1::PairState], compression: &str) {
     let intact = std::fs::read(&file.0).expect("read");
     let chunks = chunk_steps(&intact);
     assert!(chunks.len() > 10, "{} chunks", chunks.len());
@@ -239,6 +254,10 @@ fn a_damaged_chunk_is_reported_with_its_steps_and_topics_and_skipped() {
             "{a}..={b} against {first}..={last}"
         );
         assert!(log.warning().is_some_and(|w| w.contains("damaged")));
+        if compression == "none" && flips == 3 {
+            // payload bytes: the records still parse, the CRC does not match
+            assert!(d.cause.contains("CRC"), "{}", d.cause);
+        }
         // a tool refuses to compute over the gap unless asked
         let refused = super::runlog::RunLog::open(&file.0, false)
             .err()
