@@ -29,6 +29,28 @@ struct StepBench {
     whole_stage: bool,
 }
 
+impl StepBench {
+    /// `(steps, wall time per step, summed timings, tension iterations)`.
+    fn figures(&self) -> (u64, f64, &StepTimings, usize) {
+        (
+            self.steps,
+            self.wall,
+            &self.timings,
+            self.tension_iterations,
+        )
+    }
+}
+
+/// Everything `vesipair bench` measured, for printing and for JSON.
+struct BenchResult {
+    /// Vertices of the pair and solver threads.
+    n: usize,
+    threads: usize,
+    bench: StepBench,
+    kernel: KernelBench,
+    rec: RecordingBench,
+}
+
 /// One full point sum over all vertex pairs (s), in f64 and in mixed precision.
 struct KernelBench {
     sum_f64: f64,
@@ -54,9 +76,16 @@ pub(crate) fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Re
     let bench = time_steps(&mut sim, steps, scene.pair.x_end)?;
     let kernel = time_kernels(&sim);
     let rec = bench_recording(&scene, &mut sim, bench.steps)?;
-    print_bench(&scene, n, threads, &bench, &kernel, &rec);
+    let result = BenchResult {
+        n,
+        threads,
+        bench,
+        kernel,
+        rec,
+    };
+    print_bench(&scene, &result);
     if let Some(path) = json {
-        let v = bench_json(&scene, n, threads, &bench, &kernel, &rec);
+        let v = bench_json(&scene, &result);
         std::fs::write(path, serde_json::to_string_pretty(&v)? + "\n")?;
     }
     Ok(())
@@ -142,20 +171,16 @@ fn floor_sum(scene: &Scene, kernel: &KernelBench) -> (f64, &'static str) {
     }
 }
 
-fn print_bench(
-    scene: &Scene,
-    n: usize,
-    threads: usize,
-    bench: &StepBench,
-    kernel: &KernelBench,
-    rec: &RecordingBench,
-) {
-    let (steps, wall, t, iterations) = (
-        bench.steps,
-        bench.wall,
-        &bench.timings,
-        bench.tension_iterations,
-    );
+fn print_bench(scene: &Scene, r: &BenchResult) {
+    let BenchResult {
+        n,
+        threads,
+        bench,
+        kernel,
+        rec,
+    } = r;
+    let (n, threads) = (*n, *threads);
+    let (steps, wall, t, iterations) = bench.figures();
     let (sum_s, precision) = floor_sum(scene, kernel);
     let (sum_f64, sum_mixed) = (kernel.sum_f64, kernel.sum_mixed);
     let per = |x: f64| 1e3 * x / steps as f64;
@@ -232,20 +257,16 @@ fn print_bench(
     }
 }
 
-fn bench_json(
-    scene: &Scene,
-    n: usize,
-    threads: usize,
-    bench: &StepBench,
-    kernel: &KernelBench,
-    rec: &RecordingBench,
-) -> serde_json::Value {
-    let (steps, wall, t, iterations) = (
-        bench.steps,
-        bench.wall,
-        &bench.timings,
-        bench.tension_iterations,
-    );
+fn bench_json(scene: &Scene, r: &BenchResult) -> serde_json::Value {
+    let BenchResult {
+        n,
+        threads,
+        bench,
+        kernel,
+        rec,
+    } = r;
+    let (n, threads) = (*n, *threads);
+    let (steps, wall, t, iterations) = bench.figures();
     let whole_stage = bench.whole_stage;
     let (sum_s, precision) = floor_sum(scene, kernel);
     let (sum_f64, sum_mixed) = (kernel.sum_f64, kernel.sum_mixed);
