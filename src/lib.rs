@@ -12,11 +12,13 @@
 //! Layers, lowest first; each imports only the layers below it (docs/ARCHITECTURE.md,
 //! checked by `tests/layers.rs`):
 //! [`mesh`], [`krylov`], [`flow`], [`lattice`], [`plot`] → [`stokes`] → [`membrane`] →
-//! [`sim`], [`analysis`] → [`config`] → [`protocol`] → [`log`] → [`sweep`].
+//! [`sim`], [`analysis`] → [`config`] → [`protocol`] → [`log`] → [`sweep`] → [`cli`] (what the
+//! command-line programs share).
 // Index loops over the three corners of a triangle read better than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
 pub mod analysis;
+pub mod cli;
 pub mod config;
 pub mod flow;
 pub mod krylov;

@@ -17,6 +17,7 @@ const LAYERS: &[&[&str]] = &[
     &["protocol"],
     &["log"],
     &["sweep"],
+    &["cli"],
 ];
 
 /// What the offline tools (`tools/`) must not use: they replay logs, never simulate.
