@@ -40,7 +40,7 @@ pub enum SceneError {
     #[error("cannot parse {origin}: {message}")]
     Parse { origin: String, message: String },
     /// A key that the scene format does not know.
-    #[error("unknown key `{key}` in {origin}; allowed keys {}: {}", table_label(key), allowed.join(", "))]
+    #[error("unknown key `{key}` in {origin}; {}allowed keys {}: {}", did_you_mean(key, allowed), table_label(key), allowed.join(", "))]
     UnknownKey {
         /// Full dotted path of the offending key, e.g. `flow.capilary`.
         key: String,
@@ -59,12 +59,74 @@ pub enum SceneError {
         value: String,
         allowed: String,
     },
+    /// The pair would need more than twice the steps `time.max_steps` allows to reach
+    /// `x_end` ([`Scene::estimated_steps`]).
+    #[error(
+        "the pair needs about {} steps to go from pair.x0 to pair.x_end (R12.x advancing at Ca·y0; measured passages take 0.6 to 1 times this), more than twice time.max_steps = {max_steps}: raise time.max_steps, or shorten the passage (pair.x0, pair.x_end), or increase pair.y0 or time.dt",
+        round_count(*estimate)
+    )]
+    TooManySteps { estimate: f64, max_steps: u64 },
     /// The initial vesicles certainly overlap, whatever their orientation.
     #[error(
         "initial vesicles overlap: |R12| = {distance} (from pair.x0, pair.y0, pair.z0) is less than \
          {required}, the sum of the short semi-axes of the two vesicles"
     )]
     Overlap { distance: f64, required: f64 },
+}
+
+/// serde's messages with the Rust type names a scene author does not know put in words
+/// (`expected f64` → `expected a number`).
+fn plain_types(message: &str) -> String {
+    let mut text = message.to_string();
+    for (rust, words) in [
+        ("f64", "a number"),
+        ("f32", "a number"),
+        ("u64", "a whole number >= 0"),
+        ("u32", "a whole number >= 0"),
+        ("u16", "a whole number >= 0"),
+        ("u8", "a whole number >= 0"),
+        ("usize", "a whole number >= 0"),
+        ("i64", "a whole number"),
+        ("i32", "a whole number"),
+    ] {
+        text = text.replace(&format!("expected {rust}"), &format!("expected {words}"));
+    }
+    text
+}
+
+/// The `allowed` key nearest to `key` by edit distance, if it is near enough to be a
+/// likely misspelling (about a third of its letters differ at most: one in `yo`, three
+/// in `capilary`).
+pub(crate) fn nearest_key<'a>(key: &str, allowed: &'a [String]) -> Option<&'a str> {
+    fn distance(a: &str, b: &str) -> usize {
+        let b: Vec<char> = b.chars().collect();
+        let mut row: Vec<usize> = (0..=b.len()).collect();
+        for (i, ca) in a.chars().enumerate() {
+            let mut diagonal = row[0];
+            row[0] = i + 1;
+            for (j, &cb) in b.iter().enumerate() {
+                let substitution = diagonal + usize::from(ca != cb);
+                diagonal = row[j + 1];
+                row[j + 1] = substitution.min(row[j] + 1).min(row[j + 1] + 1);
+            }
+        }
+        row[b.len()]
+    }
+    let leaf = key.rsplit('.').next().unwrap_or(key);
+    allowed
+        .iter()
+        .map(|k| (distance(leaf, k), k.as_str()))
+        .filter(|(d, k)| *d > 0 && 3 * d <= k.chars().count().max(leaf.chars().count()) + 2)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, k)| k)
+}
+
+fn did_you_mean(key: &str, allowed: &[String]) -> String {
+    match (nearest_key(key, allowed), key.rsplit_once('.')) {
+        (Some(k), Some((table, _))) => format!("did you mean `{table}.{k}`? "),
+        (Some(k), None) => format!("did you mean `{k}`? "),
+        (None, _) => String::new(),
+    }
 }
 
 fn table_label(key: &str) -> String {
@@ -538,7 +600,7 @@ impl Scene {
     ) -> Result<Scene, SceneError> {
         let parse_error = |e: toml::de::Error| SceneError::Parse {
             origin: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            message: plain_types(e.to_string().trim_end()),
         };
         let mut table: toml::Table = text.parse().map_err(parse_error)?;
         let schema = schema();
@@ -560,7 +622,9 @@ impl Scene {
                     }
                     return Err(SceneError::Parse {
                         origin: format!("{origin} with --set overrides"),
-                        message: merged.to_string().trim_end().replace("\nin `", " in `"),
+                        message: plain_types(
+                            &merged.to_string().trim_end().replace("\nin `", " in `"),
+                        ),
                     });
                 }
             }
@@ -607,6 +671,19 @@ pub use params::{
     VOLUME_CORRECTION,
 };
 mod validate;
+pub use validate::{estimated_pair_steps, MAX_THREADS};
+mod physics;
+pub use physics::{differing_keys, passage_keys, physics_keys, scene_keys, OFFSET_KEYS};
+
+/// A count of steps for people: whole below ten million (`2000`), two significant digits
+/// above (`4.0e10`).
+fn round_count(n: f64) -> String {
+    if n < 1e7 {
+        format!("{n:.0}")
+    } else {
+        format!("{n:.1e}")
+    }
+}
 
 #[cfg(test)]
 mod tests;

@@ -117,6 +117,18 @@ pub(super) fn apply_override(
     let expected = &sch[leaf];
 
     let mut value = parse_override_value(raw);
+    let numeric = matches!(expected, toml::Value::Float(_) | toml::Value::Integer(_));
+    if numeric && value.is_str() {
+        return Err(bad(match raw.parse::<f64>() {
+            Ok(x) if !x.is_finite() => format!(
+                "`{key}` takes a finite number; {raw} lies beyond the largest one (about 1.8e308)"
+            ),
+            _ => format!("`{key}` takes a number, not `{raw}`"),
+        }));
+    }
+    if matches!(expected, toml::Value::Integer(_)) && value.is_float() {
+        return Err(bad(format!("`{key}` takes a whole number, not {raw}")));
+    }
     match (expected, &value) {
         (toml::Value::Float(_), toml::Value::Integer(i)) => value = toml::Value::Float(*i as f64),
         (toml::Value::String(_), v) if !v.is_str() => value = toml::Value::String(raw.to_string()),

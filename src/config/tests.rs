@@ -264,8 +264,8 @@ fn overlap_rejected() {
     // Just beyond the sum of the short semi-axes is accepted (orientation decides).
     let s = Scene::default();
     let (_, short) = s.semi_axes(0);
-    let x0 = format!("pair.x0={}", -(2.0 * short + 1e-6));
-    Scene::from_toml_str("", &set(&[&x0, "pair.y0=0"])).unwrap();
+    let y0 = format!("pair.y0={}", 2.0 * short + 1e-6);
+    Scene::from_toml_str("", &set(&["pair.x0=0", &y0])).unwrap();
 }
 
 #[test]
@@ -373,7 +373,7 @@ fn relax_key_dependencies() {
     assert_ne!(with(&["relax.window_strain=3"]).relax_key(0), key);
     assert_eq!(with(&["pair.y0=1.5"]).relax_key(0), key);
     assert_eq!(with(&["solver.threads=4"]).relax_key(0), key);
-    assert_eq!(with(&["time.max_steps=10"]).relax_key(0), key);
+    assert_eq!(with(&["time.max_steps=100000"]).relax_key(0), key);
     let s = with(&["vesicle2.radius=1.1"]);
     assert_eq!(s.relax_key(0), key);
     assert_ne!(s.relax_key(1), key);

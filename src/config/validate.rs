@@ -3,6 +3,20 @@
 
 use super::{Scene, SceneError, VesicleParams, MAX_RUN_LEVEL, MIN_RUN_LEVEL};
 
+/// The most solver threads a scene may ask for: far above any core count the solver
+/// can use, far below the count whose creation exhausts a machine.
+pub const MAX_THREADS: usize = 1024;
+
+/// Rough number of time steps of a pair run from `x0` to `x_end` (a) at offset `y0` (a),
+/// capillary number `capillary` and step `dt` (η a³/κ): R12.x advances at about
+/// γ̇·y0 = Ca·y0 in the far field, so `(x_end − x0) / (Ca · y0 · dt)`. An upper figure
+/// for most passages: y grows by Δy during the passage, which speeds R12.x up (level-2
+/// runs at |x| = 3 a: 946–1152 steps against 1200 at y0 = 1 a); steps at
+/// `time.contact_dt` in a close passage add to it.
+pub fn estimated_pair_steps(x0: f64, x_end: f64, capillary: f64, y0: f64, dt: f64) -> f64 {
+    (x_end - x0) / (capillary * y0 * dt)
+}
+
 impl Scene {
     /// Checks every field against its allowed range, and that the initial vesicles do
     /// not certainly overlap. Returns the first problem found.
@@ -17,7 +31,12 @@ impl Scene {
 
     fn validate_flow_and_vesicles(&self) -> Result<(), SceneError> {
         let f = &self.flow;
-        finite("flow.capillary", f.capillary, ">= 0", |v| v >= 0.0)?;
+        finite(
+            "flow.capillary",
+            f.capillary,
+            "> 0 (without shear nothing moves: the relaxation and the pair need flow)",
+            |v| v > 0.0,
+        )?;
         finite(
             "flow.viscosity_ratio",
             f.viscosity_ratio,
@@ -37,7 +56,14 @@ impl Scene {
         let p = &self.pair;
         let any = |_: f64| true;
         finite("pair.x0", p.x0, "any finite number", any)?;
-        finite("pair.y0", p.y0, "any finite number", any)?;
+        // R12.x advances at Ca·y0 in the shear flow v∞ = Ca·y e_x: only a pair with
+        // y0 > 0 moves from x0 towards x_end > x0 (at y0 = 0 it stays, below it recedes)
+        finite(
+            "pair.y0",
+            p.y0,
+            "> 0 (R12.x moves at Ca·y0: at y0 <= 0 the pair never reaches pair.x_end)",
+            |v| v > 0.0,
+        )?;
         finite("pair.z0", p.z0, "any finite number", any)?;
         finite(
             "pair.x_end",
@@ -51,6 +77,15 @@ impl Scene {
             v >= 0.0
         })?;
         int("time.max_steps", self.time.max_steps, "> 0", |v| v > 0)?;
+        // refused only when even the fastest measured passage (0.6 of the estimate) would
+        // hit the limit: a run near it may still finish, and is resumable if it does not
+        let estimate = self.estimated_steps();
+        if estimate > 2.0 * self.time.max_steps as f64 {
+            return Err(SceneError::TooManySteps {
+                estimate,
+                max_steps: self.time.max_steps,
+            });
+        }
 
         Ok(())
     }
@@ -144,6 +179,12 @@ impl Scene {
             v >= 0.0
         })?;
         int(
+            "solver.threads",
+            s.threads as u64,
+            &format!("0 (all cores) to {MAX_THREADS}"),
+            |v| v <= MAX_THREADS as u64,
+        )?;
+        int(
             "solver.preconditioner_refresh",
             s.preconditioner_refresh.into(),
             "> 0",
@@ -184,6 +225,12 @@ impl Scene {
         )?;
 
         Ok(())
+    }
+
+    /// [`estimated_pair_steps`] of the scene's pair.
+    pub fn estimated_steps(&self) -> f64 {
+        let p = &self.pair;
+        estimated_pair_steps(p.x0, p.x_end, self.flow.capillary, p.y0, self.time.dt)
     }
 
     /// Certain overlap: closer than the sum of the short semi-axes.

@@ -24,7 +24,8 @@ use std::time::Duration;
 
 use super::convert;
 use super::format::{
-    log_time, topics, RunStatus, RUN_RECORD, SCENE_ATTACHMENT, STATUS_KEY, SUMMARY_RECORD,
+    log_time, topics, RunStatus, REASON_KEY, RUN_RECORD, SCENE_ATTACHMENT, STATUS_KEY,
+    SUMMARY_RECORD,
 };
 pub use super::viz::TensionColors;
 use super::write_thread::{lower_priority, write_loop, Command, Message, BATCH_MESSAGES};
@@ -55,14 +56,19 @@ pub enum RecordError {
     Encode { message: String, detail: String },
 }
 
-/// The `summary` metadata record of a run: `status` (complete, interrupted, failed) and,
-/// for a completed run, every field of its [`crate::protocol::PairSummary`] as text.
+/// The `summary` metadata record of a run: `status` (complete, interrupted, failed),
+/// `reason` (why a run that did not complete stopped) and, for a completed run, every
+/// field of its [`crate::protocol::PairSummary`] as text.
 pub fn summary_record(
     status: RunStatus,
     summary: Option<&crate::protocol::PairSummary>,
+    reason: Option<&str>,
 ) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     m.insert(STATUS_KEY.to_string(), status.as_str().to_string());
+    if let Some(reason) = reason {
+        m.insert(REASON_KEY.to_string(), reason.to_string());
+    }
     if let Some(Ok(serde_json::Value::Object(fields))) = summary.map(serde_json::to_value) {
         m.extend(fields.into_iter().map(|(k, v)| (k, v.to_string())));
     }
@@ -99,35 +105,6 @@ pub struct Recorder {
     topologies: Vec<Option<Arc<Topology>>>,
     last_state_step: Option<u64>,
     warned_contact: bool,
-}
-
-/// The scene as flat `key = value` strings (the run-parameters metadata record).
-fn scene_parameters(scene: &Scene) -> BTreeMap<String, String> {
-    fn flatten(prefix: &str, value: &toml::Value, out: &mut BTreeMap<String, String>) {
-        match value {
-            toml::Value::Table(t) => {
-                for (k, v) in t {
-                    let key = if prefix.is_empty() {
-                        k.clone()
-                    } else {
-                        format!("{prefix}.{k}")
-                    };
-                    flatten(&key, v, out);
-                }
-            }
-            toml::Value::String(s) => {
-                out.insert(prefix.to_string(), s.clone());
-            }
-            other => {
-                out.insert(prefix.to_string(), other.to_string());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    if let Ok(value) = toml::Value::try_from(scene) {
-        flatten("", &value, &mut out);
-    }
-    out
 }
 
 impl Recorder {
@@ -448,13 +425,7 @@ impl Observer for Recorder {
     }
 }
 
-/// Severity of a `foxglove.Log` line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LogLevel {
-    Info = 2,
-    Warning = 3,
-    Error = 4,
-}
+pub use super::format::LogLevel;
 
 fn moments_of(state: &State) -> Vec<Moments> {
     state.vesicles.iter().map(|v| v.moments()).collect()
@@ -513,7 +484,7 @@ fn write_run_records(
     colors: TensionColors,
 ) -> Result<(), RecordError> {
     let write_err = write_error(path);
-    let mut parameters = scene_parameters(scene);
+    let mut parameters = crate::config::scene_keys(scene);
     parameters.insert("code_version".into(), proto::code_version());
     parameters.insert(
         "time_mapping".into(),

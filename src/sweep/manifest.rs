@@ -53,13 +53,10 @@ impl SweepPoint {
 }
 
 impl SweepPoint {
-    /// Rough number of time steps of the point: R12.x advances at about γ̇ y0 = Ca·y0 in
-    /// the far field, so `(x_end − x0) / (Ca · y0 · dt)` for the time step `dt` (η a³/κ).
-    /// A rough figure: y grows by Δy during the passage, which speeds R12.x up (level-2
-    /// runs at |x| = 3a: 946–1152 steps against 1200 at y0 = 1a, 581–593 against 600 at
-    /// y0 = 2a).
+    /// Rough number of time steps of the point at the time step `dt` (η a³/κ):
+    /// [`crate::config::estimated_pair_steps`].
     pub fn estimated_steps(&self, dt: f64) -> f64 {
-        (self.x_end - self.x0) / (self.capillary * self.y0 * dt)
+        crate::config::estimated_pair_steps(self.x0, self.x_end, self.capillary, self.y0, dt)
     }
 }
 

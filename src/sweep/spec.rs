@@ -48,7 +48,7 @@ impl LatticeSpec {
     }
 
     /// Checks ranges: positive finite spacings dividing the rectangles, extents > 0,
-    /// refinement nodes inside (0, 8), Ca ≥ 0, ν in (0, 1], lists not empty.
+    /// refinement nodes inside (0, 8), Ca > 0, ν in (0, 1], lists not empty.
     pub fn validate(&self) -> Result<(), SweepError> {
         let invalid = |field: &str, value: String, allowed: &str| SweepError::Invalid {
             field: field.to_string(),
