@@ -76,8 +76,14 @@ fn main() -> Result<()> {
                 let mut recorder = Recorder::start_run(&path, &scene, &start)?;
                 let r = run_pair(&scene, start, &mut recorder, &|| true);
                 let summary = match &r {
-                    Ok(s) => summary_record(vesipair::log::format::RunStatus::Complete, Some(s)),
-                    Err(_) => summary_record(vesipair::log::format::RunStatus::Failed, None),
+                    Ok(s) => {
+                        summary_record(vesipair::log::format::RunStatus::Complete, Some(s), None)
+                    }
+                    Err(e) => summary_record(
+                        vesipair::log::format::RunStatus::Failed,
+                        None,
+                        Some(&e.to_string()),
+                    ),
                 };
                 recorder
                     .finish(None, summary)

@@ -40,6 +40,8 @@ pub const RUN_RECORD: &str = "run";
 pub const SUMMARY_RECORD: &str = "summary";
 /// Key of the [`RunStatus`] in the [`SUMMARY_RECORD`].
 pub const STATUS_KEY: &str = "status";
+/// Key of the [`SUMMARY_RECORD`] saying why a run that did not complete stopped.
+pub const REASON_KEY: &str = "reason";
 /// Attachment holding the resolved scene as TOML.
 pub const SCENE_ATTACHMENT: &str = "scene.toml";
 
@@ -79,6 +81,34 @@ impl RunStatus {
 impl fmt::Display for RunStatus {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())
+    }
+}
+
+/// Severity of a `foxglove.Log` line on [`topics::LOG`] (foxglove's level codes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogLevel {
+    Info = 2,
+    Warning = 3,
+    Error = 4,
+}
+
+impl LogLevel {
+    /// The level of a recorded code (debug and fatal, which vesipair never writes, read
+    /// as the nearest of its own).
+    pub fn from_code(code: i32) -> LogLevel {
+        match code {
+            i32::MIN..=2 => LogLevel::Info,
+            3 => LogLevel::Warning,
+            _ => LogLevel::Error,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LogLevel::Info => "info",
+            LogLevel::Warning => "warning",
+            LogLevel::Error => "error",
+        }
     }
 }
 

@@ -20,6 +20,8 @@ pub enum ReplayError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("{path} is a directory, not a log file: give one of the .mcap files in it")]
+    Directory { path: PathBuf },
     #[error("{path} is not an MCAP file ({detail})")]
     NotMcap { path: PathBuf, detail: String },
     #[error("{path}: {detail}")]
@@ -43,6 +45,16 @@ pub struct RawFrame {
     pub step: u64,
     pub log_time: u64,
     pub data: Vec<u8>,
+}
+
+/// One line of a run's `/log` topic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogLine {
+    pub step: u64,
+    /// Simulated time (η a³/κ).
+    pub time: f64,
+    pub level: super::format::LogLevel,
+    pub text: String,
 }
 
 /// A decoded message with the step and time of its record.
@@ -89,6 +101,11 @@ impl Log {
     /// Opens `path`. A log without a summary or footer (a killed run) is recovered: every
     /// complete chunk is read, and [`Log::warning`] says what was lost.
     pub fn open(path: &Path) -> Result<Log, ReplayError> {
+        if path.is_dir() {
+            return Err(ReplayError::Directory {
+                path: path.to_path_buf(),
+            });
+        }
         let file = File::open(path).map_err(|source| ReplayError::Open {
             path: path.to_path_buf(),
             source,
@@ -407,6 +424,21 @@ impl Log {
                     })
             })
             .collect()
+    }
+
+    /// The run's `/log` lines (warnings, notes, the error that ended a failed run), in
+    /// order.
+    pub fn log_lines(&self) -> Result<Vec<LogLine>, ReplayError> {
+        Ok(self
+            .frames::<foxglove::messages::Log>(topics::LOG, Selection::All)?
+            .into_iter()
+            .map(|f| LogLine {
+                step: f.step,
+                time: f.time,
+                level: super::format::LogLevel::from_code(f.message.level),
+                text: f.message.message,
+            })
+            .collect())
     }
 
     /// Like [`Log::frames`], but an error if the topic has no message at all.

@@ -133,7 +133,10 @@ fn vesicles_at(log: &Log, g: &Gathered, step: u64) -> Result<Vec<Vesicle>, Repla
             .find(|m| m.step <= step)
             .ok_or_else(|| corrupt(log, format!("no mesh topology of vesicle {i}")))?;
         let topology = convert::topology(i, mesh).map_err(|e| corrupt(log, e.to_string()))?;
-        let v = convert::vesicle(i, mesh, Arc::new(topology), &by_step[&step])
+        let state = by_step
+            .get(&step)
+            .ok_or_else(|| corrupt(log, format!("no state of vesicle {i} at step {step}")))?;
+        let v = convert::vesicle(i, mesh, Arc::new(topology), state)
             .map_err(|e| corrupt(log, e.to_string()))?;
         vesicles.push(v);
     }
@@ -171,6 +174,13 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
     let last_recorded_step = g.pairs.last().map_or(0, |f| f.step);
     let step = last_checkpoint(log, &g)?;
     let vesicles = vesicles_at(log, &g, step)?;
+    // the resolution test compares gaps with the mesh of the run's start, as an
+    // uninterrupted run does
+    let mean_edge = if step == 0 {
+        crate::protocol::largest_mean_edge(&vesicles)
+    } else {
+        crate::protocol::largest_mean_edge(&vesicles_at(log, &g, 0)?)
+    };
     let time = g.states[0][&step].time;
     let stats = stats_until(&g, step);
     let r12_initial = info
@@ -187,6 +197,7 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
             r12_initial,
             r0: info.r0,
             stats,
+            mean_edge,
         },
         info,
         step,

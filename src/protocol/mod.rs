@@ -2,6 +2,7 @@
 //! and the pair run loop with its summary. No file I/O here (see `cache` and `main`).
 
 pub mod cache;
+pub mod contact_sensitivity;
 
 use crate::config::{step_params, ContactPolicy, Scene};
 use crate::membrane::contact::overlapping;
@@ -116,13 +117,14 @@ pub struct PairSummary {
     pub dt: f64,
     pub mesh_levels: [u32; 2],
     pub reduced_volumes: [f64; 2],
-    /// Largest mean edge length of the two meshes at the start of the pair stage (a).
+    /// Largest mean edge length of the two meshes at the start of the run (a; of the same
+    /// meshes for a resumed run).
     #[serde(default)]
     pub mean_edge: f64,
     /// Whether the close passage was resolved by the meshes: the gap never fell below one
     /// mean edge length and the contact repulsion never acted. When false, Δy depends on
-    /// the contact regularisation (`solver.contact_range`), by several per cent at
-    /// y0 = 0.5 a (docs/near-contact.md): refine the mesh to resolve it.
+    /// the contact regularisation (`solver.contact_range`; by how much at the run's level
+    /// and offset: [`contact_sensitivity`]): refine the mesh to resolve it.
     #[serde(default = "resolved_by_default")]
     pub contact_resolved: bool,
 }
@@ -137,8 +139,18 @@ impl PairSummary {
         if self.contact_resolved {
             return None;
         }
+        let level = self.mesh_levels[0].max(self.mesh_levels[1]);
+        let sensitivity = match contact_sensitivity::nearest(level, self.y0) {
+            Some(s) => format!(
+                "measured at mesh level {}, y0 = {} a: Δy changed by {:.0} % when the range went from 1 to 2 edges",
+                s.level,
+                s.y0,
+                100.0 * s.relative_change
+            ),
+            None => "not measured".into(),
+        };
         Some(format!(
-            "the close passage was not resolved by the meshes: the gap fell to {:.3e} a = {:.2} mean edge lengths (h = {:.4} a) at x = {:.3} a and the contact repulsion acted in {} steps, so Δy depends on solver.contact_range (several per cent at y0 = 0.5 a; docs/near-contact.md). Refine the meshes (vesicle.mesh_level) until the gap exceeds an edge, or set guard.unresolved_contact = \"error\" to stop such runs",
+            "the close passage was not resolved by the meshes: the gap fell to {:.3e} a = {:.2} mean edge lengths (h = {:.4} a) at x = {:.3} a and the contact repulsion acted in {} steps, so Δy depends on solver.contact_range ({sensitivity}; docs/near-contact.md). Refine the meshes (vesicle.mesh_level) until the gap exceeds an edge, or set guard.unresolved_contact = \"error\" to stop such runs",
             self.min_gap,
             self.min_gap / self.mean_edge.max(f64::MIN_POSITIVE),
             self.mean_edge,
@@ -212,6 +224,9 @@ pub struct PairStart {
     pub r0: f64,
     /// Statistics of the steps already taken (empty for a fresh start).
     pub stats: PairStats,
+    /// The larger of the two membranes' mean edge lengths at the start of the whole run
+    /// (a): the length a gap must exceed to count as resolved by the meshes.
+    pub mean_edge: f64,
 }
 
 impl PairStart {
@@ -229,10 +244,19 @@ impl PairStart {
         PairStart {
             r12_initial: state.r12(),
             r0,
+            mean_edge: largest_mean_edge(&state.vesicles),
             state,
             stats: PairStats::default(),
         }
     }
+}
+
+/// The largest of the membranes' mean edge lengths (a).
+pub fn largest_mean_edge(vesicles: &[crate::membrane::Vesicle]) -> f64 {
+    vesicles
+        .iter()
+        .map(|v| v.geometry().mean_edge)
+        .fold(0.0, f64::max)
 }
 
 /// A pair run stopped.
@@ -273,6 +297,7 @@ pub fn run_pair(
         r12_initial,
         r0,
         mut stats,
+        mean_edge,
     } = start;
     let prior_wall = stats.wall_seconds;
     let levels = [scene.vesicle(0).mesh_level, scene.vesicle(1).mesh_level];
@@ -282,12 +307,6 @@ pub fn run_pair(
     ];
     let checkpoint_every = scene.record.checkpoint_every.max(1);
     let mut sim = Simulation::new(state, step_params(scene));
-    let mean_edge = sim
-        .state
-        .vesicles
-        .iter()
-        .map(|v| v.geometry().mean_edge)
-        .fold(0.0, f64::max);
     let mut r12 = sim.state.r12();
     loop {
         if r12.x >= scene.pair.x_end {

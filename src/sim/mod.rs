@@ -20,7 +20,9 @@ mod stages;
 pub use params::{
     Guard, ImplicitOptions, Integrator, StepParams, CLOSE_GAP_EDGES, IMPLICIT_RADIUS_EDGES,
 };
-pub use report::{Observer, ObserverError, Silent, SimError, State, StepReport, StepTimings};
+pub use report::{
+    Observer, ObserverError, RelaxWindow, Silent, SimError, State, StepReport, StepTimings,
+};
 
 use crate::membrane::bending::Bending;
 use crate::membrane::contact::{min_gap, ContactPair};

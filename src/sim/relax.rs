@@ -5,7 +5,7 @@
 //! changes by less than `angle_tolerance` and the eigenvalues of its surface inertia by
 //! less than `shape_tolerance` (relative).
 
-use super::{Observer, SimError, Simulation, State, StepParams, StepReport};
+use super::{Observer, RelaxWindow, SimError, Simulation, State, StepParams, StepReport};
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::{cross_section, inclination_and_moments};
 
@@ -88,6 +88,7 @@ pub fn relax(
     let (mut psi, mut moments) = shape(&sim);
     let mut last: Option<StepReport> = None;
     let (mut angle_change, mut shape_change) = (f64::INFINITY, f64::INFINITY);
+    let mut first_excess: Option<f64> = None;
     while sim.state.step < max_steps {
         for _ in 0..window_steps {
             let report = sim.step()?;
@@ -101,6 +102,16 @@ pub fn relax(
             .fold(0.0, f64::max);
         psi = psi_new;
         moments = moments_new;
+        let excess =
+            (angle_change / settings.angle_tolerance).max(shape_change / settings.shape_tolerance);
+        let first = *first_excess.get_or_insert(excess);
+        observer.relax_window(&RelaxWindow {
+            strain: sim.state.time * rate,
+            angle_change,
+            shape_change,
+            excess,
+            progress: window_progress(first, excess),
+        });
         if angle_change < settings.angle_tolerance && shape_change < settings.shape_tolerance {
             let v = sim.state.vesicles[0].clone();
             let g = v.geometry();
@@ -128,4 +139,13 @@ pub fn relax(
         angle_tolerance: settings.angle_tolerance,
         shape_tolerance: settings.shape_tolerance,
     })
+}
+
+/// [`RelaxWindow::progress`]: `ln(first/excess) / ln(first)` clamped to [0, 1], and 1 once
+/// `excess < 1` (steady) or when the first window is already within 1.
+fn window_progress(first: f64, excess: f64) -> f64 {
+    if excess < 1.0 || first <= 1.0 {
+        return 1.0;
+    }
+    ((first / excess).ln() / first.ln()).clamp(0.0, 1.0)
 }

@@ -124,6 +124,27 @@ pub struct ObserverError(pub Box<dyn std::error::Error + Send + Sync>);
 /// Receives every completed step (recorder, progress bar, summary).
 pub trait Observer {
     fn observe(&mut self, state: &State, report: &StepReport) -> Result<(), ObserverError>;
+
+    /// Called by a relaxation after each window of strain with how far it is from
+    /// steady (`sim::relax`); ignored by default.
+    fn relax_window(&mut self, _window: &RelaxWindow) {}
+}
+
+/// How far a relaxation is from steady tank-treading after one window of strain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RelaxWindow {
+    /// Strain `γ̇ t` reached.
+    pub strain: f64,
+    /// Change of the inclination ψ over the window (rad).
+    pub angle_change: f64,
+    /// Largest relative change of the inertia eigenvalues over the window.
+    pub shape_change: f64,
+    /// `max(angle_change / angle_tolerance, shape_change / shape_tolerance)`: steady
+    /// below 1.
+    pub excess: f64,
+    /// Fraction of the way to steady, on a log scale from the first window's excess
+    /// `e₁` to 1: `ln(e₁/e) / ln(e₁)`, clamped to [0, 1] (1 once steady).
+    pub progress: f64,
 }
 
 /// An observer that ignores every step.
