@@ -1,6 +1,7 @@
 //! Integration tests: one binary, one module per concept.
 mod common;
 mod decay;
+mod first_hour;
 mod layers;
 mod recording;
 mod runs;

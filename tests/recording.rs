@@ -149,13 +149,17 @@ fn killed_or_interrupted_runs_resume_to_the_uninterrupted_result() {
     );
     let resumed = summary(&killed_json);
     println!(
-        "Δy uninterrupted {:.17} resumed {:.17} ({} steps)",
-        reference.delta_y, resumed.delta_y, resumed.steps
+        "Δy uninterrupted {:.17} resumed {:.17} ({} steps); mean edge {:.17} and {:.17}",
+        reference.delta_y, resumed.delta_y, resumed.steps, reference.mean_edge, resumed.mean_edge
     );
-    assert_eq!(resumed.delta_y.to_bits(), reference.delta_y.to_bits());
-    assert_eq!(resumed.r12_final, reference.r12_final);
-    assert_eq!(resumed.steps, reference.steps);
-    assert_eq!(resumed.min_gap.to_bits(), reference.min_gap.to_bits());
+    // every field but the wall-clock ones is the uninterrupted run's, bit for bit
+    let without_clock = |s: &PairSummary| {
+        let mut s = s.clone();
+        (s.wall_seconds, s.step_ms_mean) = (0.0, 0.0);
+        serde_json::to_string(&s).expect("serialises")
+    };
+    assert_eq!(without_clock(&resumed), without_clock(&reference));
+    assert_eq!(resumed.mean_edge.to_bits(), reference.mean_edge.to_bits());
     let completed = Log::open(&killed_log).expect("resumed log opens");
     assert!(completed.is_indexed());
     let pairs = completed
@@ -185,7 +189,13 @@ fn killed_or_interrupted_runs_resume_to_the_uninterrupted_result() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     println!("after Ctrl-C: {}", stderr.trim());
     assert!(!out.status.success(), "an interrupted run exits non-zero");
-    assert!(stderr.contains("vesipair resume"), "{stderr}");
+    // the hint repeats the options the run was given
+    let hint = format!(
+        "vesipair resume {} --json {}",
+        int_log.display(),
+        int_json.display()
+    );
+    assert!(stderr.contains(&hint), "{stderr}");
     let interrupted = Log::open(&int_log).expect("opens");
     assert!(
         interrupted.is_indexed(),
@@ -202,8 +212,10 @@ fn killed_or_interrupted_runs_resume_to_the_uninterrupted_result() {
         vesipair()
             .arg("resume")
             .arg(&int_log)
-            .arg("--summary")
+            .arg("--json")
             .arg(&int_json)
+            .arg("--threads")
+            .arg("1")
             .arg("-q")
             .output()
             .expect("runs"),

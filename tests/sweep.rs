@@ -238,11 +238,11 @@ fn a_tiny_sweep_shards_resumes_and_integrates() {
         !o.status.success() && err.contains("no sweep manifest"),
         "{err}"
     );
-    // failing points (time.max_steps too small) are reported, marked and left alone
+    // failing points (a blow-up guard no run passes) are reported, marked and left alone
     // unless retried; the diffusion tool lists them as missing
     let mut failing: Vec<&str> = LATTICE.to_vec();
     failing.retain(|a| *a != "A=1" && *a != "--spacing");
-    failing.extend(["--spacing", "A=2", "--set", "time.max_steps=20"]);
+    failing.extend(["--spacing", "A=2", "--set", "guard.max_velocity=1e-9"]);
     let fail_dir = dir.0.join("failing");
     let run_failing = |extra: &[&str]| {
         let mut c = Command::new(env!("CARGO_BIN_EXE_vesipair"));
@@ -265,7 +265,7 @@ fn a_tiny_sweep_shards_resumes_and_integrates() {
     let (c, out, _) = run_failing(&failing);
     assert_eq!((c["points"], c["failed"]), (2, 2), "{out}");
     assert!(
-        out.contains("time.max_steps"),
+        out.contains("guard.max_velocity"),
         "the reason is reported: {out}"
     );
     let fm = Manifest::load(&fail_dir).expect("manifest");

@@ -1,7 +1,7 @@
 //! `vesipair bench`: the time of a step and of its parts, one full point sum, and what
 //! recording costs.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
@@ -16,7 +16,8 @@ use vesipair::sim::{Observer, Simulation, StepTimings};
 use vesipair::stokes::kernel::{stokeslet_sum, Soa};
 use vesipair::stokes::mixed::stokeslet_sum_mixed;
 
-use crate::{load_scene, SceneArgs};
+use crate::{init_threads, load_scene, SceneArgs};
+use vesipair::cli::check_optional_output;
 
 /// The timed steps of a bench run.
 struct StepBench {
@@ -57,11 +58,18 @@ struct KernelBench {
     sum_mixed: f64,
 }
 
-pub(crate) fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Result<()> {
+pub(crate) fn cmd_bench(
+    args: &SceneArgs,
+    cache_dir: Option<&Path>,
+    steps: u64,
+    json: Option<&Path>,
+) -> Result<()> {
     let scene = load_scene(args)?;
+    check_optional_output("--json", json)?;
+    init_threads(scene.solver.threads)?;
     let threads = rayon::current_num_threads();
     // Unrelaxed prolate shapes suffice for timing; use the cached relaxed one if present.
-    let dir = args.cache_dir.clone().unwrap_or_else(cache::default_dir);
+    let dir = cache_dir.map_or_else(cache::default_dir, Path::to_path_buf);
     let v = match cache::load(&dir, &scene.relax_key(0), scene.vesicle(0).mesh_level) {
         Some(o) => o.vesicle,
         None => initial_vesicle(&scene, 0)?,
@@ -86,7 +94,8 @@ pub(crate) fn cmd_bench(args: &SceneArgs, steps: u64, json: Option<&Path>) -> Re
     print_bench(&scene, &result);
     if let Some(path) = json {
         let v = bench_json(&scene, &result);
-        std::fs::write(path, serde_json::to_string_pretty(&v)? + "\n")?;
+        std::fs::write(path, serde_json::to_string_pretty(&v)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
+use vesipair::cli::{check_optional_output, number};
 use vesipair::log::format::topics;
 use vesipair::log::proto::v1;
 use vesipair::log::reader::{Log, Selection};
@@ -44,6 +45,7 @@ pub(crate) fn inspect_samples(log: &Log) -> Result<serde_json::Value> {
 
 pub(crate) fn cmd_inspect(path: &Path, json: Option<&Path>) -> Result<()> {
     let log = Log::open(path)?;
+    check_optional_output("--json", json)?;
     println!(
         "{}: {:.2} MB, {}",
         path.display(),
@@ -85,14 +87,27 @@ pub(crate) fn cmd_inspect(path: &Path, json: Option<&Path>) -> Result<()> {
             let r = i.r12_initial.unwrap_or_default();
             println!(
                 "\nrun: {}; initial R12 = ({}, {}, {}) a, R0 = {:.5} a; checkpoints every {} steps, states every {}, viewer topics every {}",
-                i.code_version, r.x, r.y, r.z, i.r0, i.checkpoint_every, i.record_every, i.viz_every
+                i.code_version, number(r.x), number(r.y), number(r.z), i.r0, i.checkpoint_every, i.record_every, i.viz_every
+            );
+        }
+    }
+    let lines = log.log_lines()?;
+    if !lines.is_empty() {
+        println!("\nlog lines (/log):");
+        for l in &lines {
+            println!(
+                "  step {} (t = {:.5}) {}: {}",
+                l.step,
+                l.time,
+                l.level.as_str(),
+                l.text
             );
         }
     }
     for (name, m) in log.metadata_records() {
         println!("\nmetadata `{name}` ({} entries):", m.len());
         for (k, v) in m {
-            println!("  {k} = {v}");
+            println!("  {k} = {}", for_people(v));
         }
     }
     for a in log.attachments() {
@@ -107,6 +122,28 @@ pub(crate) fn cmd_inspect(path: &Path, json: Option<&Path>) -> Result<()> {
         write_inspect_json(&log, &topics_found, path, out)?;
     }
     Ok(())
+}
+
+/// A metadata value for people: a real number at [`number`]'s precision (the `--json`
+/// output keeps every digit), anything else as stored.
+fn for_people(text: &str) -> String {
+    match text.parse::<f64>() {
+        Ok(x) if text.contains(['.', 'e']) => number(x),
+        _ => text.to_string(),
+    }
+}
+
+/// A metadata value (MCAP metadata are text) as the JSON value it spells: a number, a
+/// boolean or a list where it is one (`1.03`, `false`, `[3, 3]`), else the text.
+fn typed_value(text: &str) -> serde_json::Value {
+    match serde_json::from_str::<serde_json::Value>(text) {
+        Ok(
+            v @ (serde_json::Value::Number(_)
+            | serde_json::Value::Bool(_)
+            | serde_json::Value::Array(_)),
+        ) => v,
+        _ => serde_json::Value::String(text.to_string()),
+    }
 }
 
 pub(crate) fn write_inspect_json(
@@ -125,10 +162,25 @@ pub(crate) fn write_inspect_json(
             })
         })
         .collect();
-    let metadata: BTreeMap<&str, &BTreeMap<String, String>> = log
+    let metadata: BTreeMap<&str, BTreeMap<&str, serde_json::Value>> = log
         .metadata_records()
         .iter()
-        .map(|(n, m)| (n.as_str(), m))
+        .map(|(n, m)| {
+            let typed = m
+                .iter()
+                .map(|(k, v)| (k.as_str(), typed_value(v)))
+                .collect();
+            (n.as_str(), typed)
+        })
+        .collect();
+    let lines: Vec<serde_json::Value> = log
+        .log_lines()?
+        .iter()
+        .map(|l| {
+            serde_json::json!({
+                "step": l.step, "time": l.time, "level": l.level.as_str(), "text": l.text,
+            })
+        })
         .collect();
     let attachments: Vec<serde_json::Value> = log
         .attachments()
@@ -157,6 +209,7 @@ pub(crate) fn write_inspect_json(
         "damage": damage,
         "topics": topics_json,
         "metadata": metadata,
+        "log_lines": lines,
         "attachments": attachments,
         "samples": inspect_samples(log)?,
     });

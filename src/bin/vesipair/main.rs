@@ -10,9 +10,12 @@ mod sweep_runner;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::sync::atomic::Ordering;
+use vesipair::cli::{check_output_dir, print_error};
 use vesipair::config::Scene;
+use vesipair::protocol::cache;
 
 use crate::bench::cmd_bench;
 use crate::inspect::cmd_inspect;
@@ -31,22 +34,43 @@ struct Cli {
     command: Command,
 }
 
-#[derive(Args, Clone)]
+/// The scene: a file and `--set` overrides.
+#[derive(Args, Clone, Default)]
 pub(crate) struct SceneArgs {
-    /// Scene file (TOML); the embedded default (the paper's typical case) if omitted.
+    /// Scene file (TOML) [default: the embedded default scene, the paper's typical case:
+    /// `vesipair scene` prints it].
+    #[arg(long = "scene", value_name = "SCENE.toml")]
     pub(crate) scene: Option<PathBuf>,
+    /// The scene file given without `--scene` (as in earlier versions).
+    #[arg(value_name = "SCENE.toml", hide = true, conflicts_with = "scene")]
+    pub(crate) scene_positional: Option<PathBuf>,
     /// Override a scene key, e.g. --set flow.capillary=10 --set pair.y0=1.5 (repeatable).
+    /// Every key with its value and unit: `vesipair scene`; their meaning: docs/scene.md.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub(crate) set: Vec<String>,
     /// Worker threads (0: all cores); overrides solver.threads.
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     pub(crate) threads: Option<usize>,
+}
+
+/// What the commands that relax vesicles share: the cache and the progress bars.
+#[derive(Args, Clone, Default)]
+pub(crate) struct WorkArgs {
     /// Directory of the relaxed-vesicle cache [default: $VESIPAIR_CACHE or ~/.cache/vesipair].
     #[arg(long, value_name = "DIR")]
     pub(crate) cache_dir: Option<PathBuf>,
     /// No progress bars.
     #[arg(long, short)]
     pub(crate) quiet: bool,
+}
+
+impl WorkArgs {
+    /// The cache directory, checked to take files before any work.
+    pub(crate) fn checked_cache_dir(&self) -> Result<PathBuf> {
+        let dir = self.cache_dir.clone().unwrap_or_else(cache::default_dir);
+        check_output_dir("--cache-dir", &dir)?;
+        Ok(dir)
+    }
 }
 
 #[derive(Subcommand)]
@@ -56,6 +80,8 @@ enum Command {
     Relax {
         #[command(flatten)]
         scene: SceneArgs,
+        #[command(flatten)]
+        work: WorkArgs,
         /// Which vesicle's parameters to relax (1 or 2).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=2))]
         vesicle: u8,
@@ -65,9 +91,14 @@ enum Command {
     },
     /// Run a pair interaction: relax (or reuse the cache), place the vesicles at
     /// R12 = (x0, y0, z0) a, integrate until R12.x ≥ x_end.
+    #[command(
+        after_help = "Example: vesipair run --set vesicle.mesh_level=2 --set pair.y0=1 --out y1.mcap --json y1.json\nEvery scene key with its value: vesipair scene; their meaning and units: docs/scene.md."
+    )]
     Run {
         #[command(flatten)]
         scene: SceneArgs,
+        #[command(flatten)]
+        work: WorkArgs,
         /// The run log (MCAP): every step's meshes, velocities (κ/(η a²)), tensions (κ/a²),
         /// R12 (a), solver statistics, and Foxglove viewer topics.
         #[arg(long, value_name = "FILE.mcap", default_value = "run.mcap")]
@@ -75,31 +106,43 @@ enum Command {
         /// Replace an existing log at --out (by default an existing log is never touched).
         #[arg(long)]
         overwrite: bool,
-        /// Write the run summary (JSON: delta_y, delta_z, r0 in a; wall_seconds; drifts ...).
-        #[arg(long, value_name = "FILE.json")]
-        summary: Option<PathBuf>,
+        /// Write the run summary (JSON: status, delta_y, delta_z, r0 in a; wall_seconds;
+        /// drifts ...; for a run that did not complete, its status and the reason).
+        #[arg(long, visible_alias = "summary", value_name = "FILE.json")]
+        json: Option<PathBuf>,
     },
-    /// Continue an interrupted run from the last checkpoint in its log (see
+    /// Continue an interrupted or failed run from the last checkpoint in its log (see
     /// record.checkpoint_every); the result is bitwise that of an uninterrupted run.
     /// The log is replaced by the completed one.
+    #[command(after_help = "Example: vesipair resume run.mcap --set time.max_steps=5000000")]
     Resume {
-        /// Log of the interrupted run (MCAP).
+        /// Log of the interrupted or failed run (MCAP).
         log: PathBuf,
+        /// Override a key of the recorded scene that does not change the trajectory
+        /// (repeatable): time.max_steps, solver.threads, guard.*, record.flush_seconds.
+        /// A failed run is resumed only with one, to lift what stopped it.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Worker threads (0: all cores); overrides solver.threads.
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
         /// Write the run summary (JSON, as for `run`).
-        #[arg(long, value_name = "FILE.json")]
-        summary: Option<PathBuf>,
+        #[arg(long, visible_alias = "summary", value_name = "FILE.json")]
+        json: Option<PathBuf>,
         /// No progress bars.
         #[arg(long, short)]
         quiet: bool,
     },
     /// Print what a log holds: topics with message counts and step/time ranges, run
-    /// parameters, summary and attachments. Works on truncated logs.
+    /// parameters, the run's /log lines (warnings, the error that ended it), summary and
+    /// attachments. Works on truncated logs.
     Inspect {
         /// The log (MCAP).
         log: PathBuf,
-        /// Also write the contents as JSON: topics with counts and step ranges, metadata,
-        /// and sample values (R12 in a, tensions in κ/a², positions in a) at the first,
-        /// middle and last recorded steps, for cross-checks with other readers.
+        /// Also write the contents as JSON: topics with counts and step ranges, metadata
+        /// (numbers, booleans and lists as such), /log lines, and sample values (R12 in a,
+        /// tensions in κ/a², positions in a) at the first, middle and last recorded steps,
+        /// for cross-checks with other readers.
         #[arg(long, value_name = "FILE.json")]
         json: Option<PathBuf>,
     },
@@ -107,6 +150,10 @@ enum Command {
     Bench {
         #[command(flatten)]
         scene: SceneArgs,
+        /// Directory of the relaxed-vesicle cache whose shape is timed if present (else
+        /// the unrelaxed one) [default: $VESIPAIR_CACHE or ~/.cache/vesipair].
+        #[arg(long, value_name = "DIR")]
+        cache_dir: Option<PathBuf>,
         /// Steps to time (after 3 warm-up steps); 0 = the whole pair stage, until
         /// R12.x ≥ pair.x_end (the default run's steps: about 1300 at the defaults).
         #[arg(long, default_value_t = 30)]
@@ -126,28 +173,49 @@ enum Command {
     Sweep(sweep::SweepArgs),
 }
 
-pub(crate) fn load_scene(args: &SceneArgs) -> Result<Scene> {
-    let mut set = args.set.clone();
-    if let Some(t) = args.threads {
-        set.push(format!("solver.threads={t}"));
+impl SceneArgs {
+    /// The scene file, given with `--scene` or without.
+    pub(crate) fn file(&self) -> Option<&Path> {
+        self.scene.as_deref().or(self.scene_positional.as_deref())
     }
-    let scene = match &args.scene {
+
+    /// The `--set` overrides, `--threads` last.
+    pub(crate) fn overrides(&self) -> Vec<String> {
+        let mut set = self.set.clone();
+        if let Some(t) = self.threads {
+            set.push(format!("solver.threads={t}"));
+        }
+        set
+    }
+}
+
+/// The scene of `args`, parsed, overridden and validated.
+pub(crate) fn load_scene(args: &SceneArgs) -> Result<Scene> {
+    let set = args.overrides();
+    Ok(match args.file() {
         Some(path) => Scene::from_file(path, &set)?,
         None => Scene::from_toml_str(Scene::DEFAULT_TOML, &set)?,
-    };
-    if scene.solver.threads > 0 {
+    })
+}
+
+/// Sizes the global thread pool by `solver.threads` (0: rayon's default, all cores).
+pub(crate) fn init_threads(threads: usize) -> Result<()> {
+    if threads > 0 {
         rayon::ThreadPoolBuilder::new()
-            .num_threads(scene.solver.threads)
+            .num_threads(threads)
             .build_global()
-            .context("cannot set the thread count")?;
+            .with_context(|| format!("cannot start {threads} worker threads"))?;
     }
-    Ok(scene)
+    Ok(())
 }
 
 /// `vesipair sweep`: runs the points as child processes of this executable; Ctrl-C
 /// reaches the children (their logs end as interrupted) and starts no further points.
 fn cmd_sweep(args: &sweep::SweepArgs) -> Result<()> {
     install_interrupt_handler()?;
+    if let (Some(dir), false) = (&args.cache_dir, args.dry_run) {
+        check_output_dir("--cache-dir", dir)?;
+    }
     let exe = std::env::current_exe().context("cannot locate the vesipair executable")?;
     let tally = sweep::execute(args, exe, &|| !INTERRUPTED.load(Ordering::SeqCst))?;
     if args.dry_run {
@@ -170,47 +238,66 @@ fn cmd_sweep(args: &sweep::SweepArgs) -> Result<()> {
     Ok(())
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     #[cfg(unix)]
     // SAFETY: restores the default SIGPIPE action (output piped into `head` then ends the
     // program quietly instead of a panic in println!) before any other thread exists.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    let cli = Cli::parse();
-    match &cli.command {
+    match run_command(&Cli::parse().command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            print_error(e.as_ref());
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run_command(command: &Command) -> Result<()> {
+    match command {
         Command::Relax {
             scene: args,
+            work,
             vesicle,
             force,
         } => {
             let scene = load_scene(args)?;
+            let dir = work.checked_cache_dir()?;
+            init_threads(scene.solver.threads)?;
             let index = usize::from(*vesicle) - 1;
-            if scene.flow.capillary <= 0.0 {
-                bail!("relaxation needs flow in the scene: flow.capillary = {} (allowed: > 0 for relax)", scene.flow.capillary);
-            }
-            let o = relaxed(&scene, index, args, *force)?;
+            let o = relaxed(&scene, index, &dir, work.quiet, *force)?;
             print_relaxed(index, &o);
         }
         Command::Run {
             scene,
+            work,
             out,
             overwrite,
-            summary,
+            json,
         } => {
             install_interrupt_handler()?;
-            cmd_run(scene, out, *overwrite, summary.as_deref())?
+            cmd_run(scene, work, out, *overwrite, json.as_deref())?
         }
         Command::Resume {
             log,
-            summary,
+            set,
+            threads,
+            json,
             quiet,
         } => {
             install_interrupt_handler()?;
-            cmd_resume(log, summary.as_deref(), *quiet)?
+            let mut set = set.clone();
+            set.extend(threads.map(|t| format!("solver.threads={t}")));
+            cmd_resume(log, &set, json.as_deref(), *quiet)?
         }
         Command::Inspect { log, json } => cmd_inspect(log, json.as_deref())?,
-        Command::Bench { scene, steps, json } => cmd_bench(scene, *steps, json.as_deref())?,
+        Command::Bench {
+            scene,
+            cache_dir,
+            steps,
+            json,
+        } => cmd_bench(scene, cache_dir.as_deref(), *steps, json.as_deref())?,
         Command::Scene { scene } => print!("{}", load_scene(scene)?.to_toml_string()),
         Command::Sweep(args) => cmd_sweep(args)?,
     }

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use vesipair::log::writer::Recorder;
-use vesipair::sim::{Observer, ObserverError, State, StepReport};
+use vesipair::sim::{Observer, ObserverError, RelaxWindow, State, StepReport};
 
 pub(crate) fn bar(quiet: bool, len: u64, template: &str) -> ProgressBar {
     if quiet {
@@ -18,24 +18,30 @@ pub(crate) fn bar(quiet: bool, len: u64, template: &str) -> ProgressBar {
     pb
 }
 
+/// The relaxation's bar: the share of the way from the first window's distance to steady
+/// tank-treading to the tolerances, on a log scale (`RelaxWindow::progress`).
 pub(crate) struct RelaxProgress {
     pub(crate) bar: ProgressBar,
-    pub(crate) strain_per_step: f64,
 }
 
 impl Observer for RelaxProgress {
     fn observe(&mut self, _state: &State, report: &StepReport) -> Result<(), ObserverError> {
         if report.step % 20 == 0 {
-            self.bar
-                .set_position((report.step as f64 * self.strain_per_step * 10.0) as u64);
             self.bar.set_message(format!(
-                "step {} | {} tension its | {:.1} ms/step",
+                "step {} | {:.1} ms/step",
                 report.step,
-                report.tension_iterations,
                 report.timings.total() * 1e3
             ));
         }
         Ok(())
+    }
+
+    fn relax_window(&mut self, window: &RelaxWindow) {
+        self.bar.set_position((window.progress * 100.0) as u64);
+        self.bar.set_message(format!(
+            "strain {:.1} | {:.1}× the tolerances",
+            window.strain, window.excess
+        ));
     }
 }
 

@@ -2,37 +2,37 @@
 //! log, and report; Ctrl-C finishes the current step and the log.
 
 use anyhow::{bail, Context, Result};
+use prost::Message as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-use vesipair::config::{step_params, Scene};
-use vesipair::log::format::RunStatus;
+use vesipair::cli::{check_optional_output, check_output_file, count};
+use vesipair::config::Scene;
+use vesipair::log::format::{topics, RunStatus, REASON_KEY, SUMMARY_RECORD};
 use vesipair::log::reader::{Log, Selection};
-use vesipair::log::resume::resume_point;
+use vesipair::log::resume::{resume_point, ResumePoint};
 use vesipair::log::writer::{summary_record, LogLevel, Recorder, TensionColors};
 use vesipair::protocol::cache;
 use vesipair::protocol::{run_pair, start_pair, PairStart, PairSummary, RunError};
 use vesipair::sim::relax::RelaxOutcome;
 
 use crate::progress::{bar, RelaxProgress, RunObservers, RunProgress};
-use crate::{load_scene, SceneArgs};
+use crate::{init_threads, load_scene, SceneArgs, WorkArgs};
 
-/// Relaxed vesicle `index` (0/1): from the cache if present, else computed and cached.
+/// Relaxed vesicle `index` (0/1): from the cache in `dir` if present, else computed and
+/// cached.
 pub(crate) fn relaxed(
     scene: &Scene,
     index: usize,
-    args: &SceneArgs,
+    dir: &Path,
+    quiet: bool,
     force: bool,
 ) -> Result<RelaxOutcome> {
-    let dir = args.cache_dir.clone().unwrap_or_else(cache::default_dir);
-    let params = step_params(scene);
-    let max = (scene.relax.max_strain * 10.0) as u64;
     let mut progress = RelaxProgress {
-        bar: bar(args.quiet, max, &format!("relax vesicle {} [{{elapsed_precise}}] [{{bar:30}}] strain {{pos}}/{{len}} (×0.1) ETA {{eta}} {{msg}}", index + 1)),
-        strain_per_step: params.capillary * params.dt,
+        bar: bar(quiet, 100, &format!("relax vesicle {} [{{elapsed_precise}}] [{{bar:30}}] {{pos}}% of the way to steady ETA {{eta}} {{msg}}", index + 1)),
     };
-    let (outcome, provenance) = cache::load_or_relax(&dir, scene, index, force, &mut progress)?;
+    let (outcome, provenance) = cache::load_or_relax(dir, scene, index, force, &mut progress)?;
     progress.bar.finish_and_clear();
-    if !args.quiet {
+    if !quiet {
         match provenance {
             cache::Provenance::Cached(path) => eprintln!(
                 "vesicle {}: relaxed shape from cache {}",
@@ -74,12 +74,12 @@ pub(crate) fn install_interrupt_handler() -> Result<()> {
 
 pub(crate) fn print_summary(summary: &PairSummary) {
     println!(
-        "Δy = {:+.5} a, Δz = {:+.5} a (Δy/R0 = {:+.4}, R0 = {:.4} a); {} steps, t = {:.4}, {:.1} s wall ({:.2} ms/step); min gap {:.4} a at x = {:.3}; drifts: area {:.2e}, volume {:.2e}; tension iterations {:.2}/step",
+        "Δy = {:+.5} a, Δz = {:+.5} a (Δy/R0 = {:+.4}, R0 = {:.4} a); {}, t = {:.4}, {:.1} s wall ({:.2} ms/step); min gap {:.4} a at x = {:.3}; drifts: area {:.2e}, volume {:.2e}; tension iterations {:.2}/step",
         summary.delta_y,
         summary.delta_z,
         summary.delta_y / summary.r0,
         summary.r0,
-        summary.steps,
+        count(summary.steps as usize, "step", "steps"),
         summary.sim_time,
         summary.wall_seconds,
         summary.step_ms_mean,
@@ -91,20 +91,99 @@ pub(crate) fn print_summary(summary: &PairSummary) {
     );
 }
 
+/// Where a run's results go besides its log, and how to continue it.
+pub(crate) struct Outputs<'a> {
+    pub(crate) log: &'a Path,
+    pub(crate) json: Option<&'a Path>,
+    pub(crate) quiet: bool,
+    /// `vesipair resume …` with the options this run was given.
+    pub(crate) resume: String,
+}
+
+/// `vesipair resume LOG` with the options of the run that wrote it.
+pub(crate) fn resume_command(
+    log: &Path,
+    json: Option<&Path>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> String {
+    let mut c = format!("vesipair resume {}", log.display());
+    if let Some(j) = json {
+        c += &format!(" --json {}", j.display());
+    }
+    if let Some(t) = threads {
+        c += &format!(" --threads {t}");
+    }
+    if quiet {
+        c += " -q";
+    }
+    c
+}
+
+/// The summary file (`--json`): the run's status, for a run that did not complete the
+/// reason and the step it stopped at, for a completed one every [`PairSummary`] field.
+#[derive(serde::Serialize)]
+struct SummaryFile<'a> {
+    status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    step: Option<u64>,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    summary: Option<&'a PairSummary>,
+}
+
+fn write_summary(path: Option<&Path>, file: &SummaryFile) -> Result<()> {
+    let Some(path) = path else {
+        return Ok(());
+    };
+    std::fs::write(path, serde_json::to_string_pretty(file)? + "\n")
+        .with_context(|| format!("cannot write the summary {}", path.display()))
+}
+
+/// Status and step of a run that stopped early.
+fn stopped_at(e: &RunError) -> (RunStatus, u64) {
+    match e {
+        RunError::Interrupted { step } => (RunStatus::Interrupted, *step),
+        RunError::Observer { step, .. } | RunError::UnresolvedContact { step, .. } => {
+            (RunStatus::Failed, *step)
+        }
+        RunError::Sim(
+            vesipair::sim::SimError::BlowUp { step, .. }
+            | vesipair::sim::SimError::Tension { step, .. },
+        ) => (RunStatus::Failed, *step),
+        RunError::MaxSteps { max_steps, .. } => (RunStatus::Failed, *max_steps),
+        _ => (RunStatus::Failed, 0),
+    }
+}
+
+/// What lifts the limit that stopped a run, if resuming can.
+fn resume_advice(e: &RunError, resume: &str) -> String {
+    match e {
+        RunError::MaxSteps { max_steps, .. } => format!(
+            ". To continue it with a higher limit: {resume} --set time.max_steps={}",
+            max_steps.saturating_mul(2)
+        ),
+        RunError::UnresolvedContact { .. } => format!(
+            ". To continue it with a warning instead: {resume} --set guard.unresolved_contact=warn"
+        ),
+        _ => String::new(),
+    }
+}
+
 /// Runs the pair from `start` into `recorder`, then finishes the log; on interrupt or
-/// failure the log is finished too (with the reason as a `/log` error) before reporting.
+/// failure the log is finished too (with the reason as a `/log` error and in its summary)
+/// before reporting.
 pub(crate) fn execute(
     scene: &Scene,
     start: PairStart,
     mut recorder: Recorder,
-    out: &Path,
-    summary_path: Option<&Path>,
-    quiet: bool,
+    outputs: &Outputs,
 ) -> Result<()> {
     let span = ((scene.pair.x_end - scene.pair.x0) * 100.0) as u64;
     let progress = RunProgress {
         bar: bar(
-            quiet,
+            outputs.quiet,
             span,
             "pair [{elapsed_precise}] [{bar:30}] {percent}% ETA {eta} {msg}",
         ),
@@ -122,73 +201,88 @@ pub(crate) fn execute(
     });
     observers.progress.bar.finish_and_clear();
     match result {
-        Ok(summary) => {
-            print_summary(&summary);
-            if let Some(w) = summary.contact_warning() {
-                eprintln!("warning: {w}");
-                recorder.log(LogLevel::Warning, summary.steps, summary.sim_time, &w);
-            }
-            if let Some(path) = summary_path {
-                std::fs::write(path, serde_json::to_string_pretty(&summary)? + "\n")
-                    .with_context(|| format!("cannot write the summary {}", path.display()))?;
-            }
-            let stats = recorder
-                .finish(None, summary_record(RunStatus::Complete, Some(&summary)))
-                .with_context(|| {
-                    format!(
-                        "the run finished but its log {} is incomplete",
-                        out.display()
-                    )
-                })?;
-            if !quiet {
-                eprintln!(
-                    "log: {} ({:.1} MB, {} messages, {:.1} kB per step)",
-                    out.display(),
-                    stats.file_bytes as f64 / 1e6,
-                    stats.messages,
-                    stats.file_bytes as f64 / 1e3 / summary.steps.max(1) as f64
-                );
-            }
-            Ok(())
-        }
-        Err(e) => {
-            let (status, step) = match &e {
-                RunError::Interrupted { step } => (RunStatus::Interrupted, *step),
-                RunError::Observer { step, .. } | RunError::UnresolvedContact { step, .. } => {
-                    (RunStatus::Failed, *step)
-                }
-                RunError::Sim(
-                    vesipair::sim::SimError::BlowUp { step, .. }
-                    | vesipair::sim::SimError::Tension { step, .. },
-                ) => (RunStatus::Failed, *step),
-                _ => (RunStatus::Failed, 0),
-            };
-            let time = step as f64 * scene.time.dt;
-            recorder.log(LogLevel::Error, step, time, &e.to_string());
-            let finished = recorder.finish(None, summary_record(status, None));
-            let log_note = match finished {
-                Ok(_) => format!("the log {} is readable up to the last step", out.display()),
-                Err(w) => format!(
-                    "the log {} could not be finished ({w}); its complete chunks remain readable",
-                    out.display()
-                ),
-            };
-            if let RunError::Interrupted { step } = e {
-                bail!(
-                    "interrupted at step {step}; {log_note}. Continue with: vesipair resume {}",
-                    out.display()
-                );
-            }
-            Err(anyhow::Error::new(e).context(log_note))
-        }
+        Ok(summary) => completed(summary, recorder, outputs),
+        Err(e) => stopped(scene, &e, recorder, outputs),
     }
+}
+
+fn completed(summary: PairSummary, mut recorder: Recorder, outputs: &Outputs) -> Result<()> {
+    print_summary(&summary);
+    if let Some(w) = summary.contact_warning() {
+        eprintln!("warning: {w}");
+        recorder.log(LogLevel::Warning, summary.steps, summary.sim_time, &w);
+    }
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        let note = "the interrupt came during the last step: the run finished that step and is complete (nothing to resume)";
+        eprintln!("note: {note}");
+        recorder.log(LogLevel::Info, summary.steps, summary.sim_time, note);
+    }
+    let file = SummaryFile {
+        status: RunStatus::Complete.as_str(),
+        reason: None,
+        step: None,
+        summary: Some(&summary),
+    };
+    write_summary(outputs.json, &file)?;
+    let log = outputs.log;
+    let stats = recorder
+        .finish(
+            None,
+            summary_record(RunStatus::Complete, Some(&summary), None),
+        )
+        .with_context(|| {
+            format!(
+                "the run finished but its log {} is incomplete",
+                log.display()
+            )
+        })?;
+    if !outputs.quiet {
+        eprintln!(
+            "log: {} ({:.1} MB, {} messages, {:.1} kB per step)",
+            log.display(),
+            stats.file_bytes as f64 / 1e6,
+            stats.messages,
+            stats.file_bytes as f64 / 1e3 / summary.steps.max(1) as f64
+        );
+    }
+    Ok(())
+}
+
+fn stopped(scene: &Scene, e: &RunError, mut recorder: Recorder, outputs: &Outputs) -> Result<()> {
+    let (status, step) = stopped_at(e);
+    let reason = e.to_string();
+    recorder.log(LogLevel::Error, step, step as f64 * scene.time.dt, &reason);
+    let finished = recorder.finish(None, summary_record(status, None, Some(&reason)));
+    let file = SummaryFile {
+        status: status.as_str(),
+        reason: Some(&reason),
+        step: Some(step),
+        summary: None,
+    };
+    let written = write_summary(outputs.json, &file);
+    let log = outputs.log.display();
+    let log_note = match finished {
+        Ok(_) => format!("the log {log} is readable up to step {step}"),
+        Err(w) => format!(
+            "the log {log} could not be finished ({w}); its complete chunks remain readable"
+        ),
+    };
+    written?;
+    if let RunError::Interrupted { step } = e {
+        bail!(
+            "interrupted at step {step}; {log_note}. Continue with: {}",
+            outputs.resume
+        );
+    }
+    bail!("{reason}\n{log_note}{}", resume_advice(e, &outputs.resume))
 }
 
 pub(crate) fn cmd_run(
     args: &SceneArgs,
+    work: &WorkArgs,
     out: &Path,
     overwrite: bool,
-    summary_path: Option<&Path>,
+    json: Option<&Path>,
 ) -> Result<()> {
     let scene = load_scene(args)?;
     if out.exists() && !overwrite {
@@ -197,35 +291,95 @@ pub(crate) fn cmd_run(
             out.display()
         );
     }
-    let first = relaxed(&scene, 0, args, false)?;
+    check_output_file("--out", out)?;
+    check_optional_output("--json", json)?;
+    let dir = work.checked_cache_dir()?;
+    init_threads(scene.solver.threads)?;
+    let first = relaxed(&scene, 0, &dir, work.quiet, false)?;
     let second = if scene.relax_key(1) == scene.relax_key(0) {
         first.clone()
     } else {
-        relaxed(&scene, 1, args, false)?
+        relaxed(&scene, 1, &dir, work.quiet, false)?
     };
-    if !args.quiet {
+    if !work.quiet {
         print_relaxed(0, &first);
     }
     let start = start_pair(&scene, &first.vesicle, &second.vesicle)?;
     let recorder = Recorder::start_run(out, &scene, &start)?;
-    execute(&scene, start, recorder, out, summary_path, args.quiet)
+    let outputs = Outputs {
+        log: out,
+        json,
+        quiet: work.quiet,
+        resume: resume_command(out, json, args.threads, work.quiet),
+    };
+    execute(&scene, start, recorder, &outputs)
 }
 
-pub(crate) fn cmd_resume(path: &Path, summary_path: Option<&Path>, quiet: bool) -> Result<()> {
+/// Keys of a recorded scene `resume --set` may change: none of them changes the
+/// trajectory, only when the run stops and how its log is flushed.
+const RESUME_KEYS: &[&str] = &[
+    "time.max_steps",
+    "solver.threads",
+    "guard.max_velocity",
+    "guard.min_angle_degrees",
+    "guard.min_gap",
+    "guard.oscillation_steps",
+    "guard.unresolved_contact",
+    "record.flush_seconds",
+];
+
+/// The recorded scene with the `--set` overrides of `resume`, refusing keys that would
+/// change the trajectory.
+fn resumed_scene(recorded: &str, set: &[String]) -> Result<Scene> {
+    for item in set {
+        let key = item
+            .split_once('=')
+            .map_or(item.as_str(), |(k, _)| k)
+            .trim();
+        if !RESUME_KEYS.contains(&key) {
+            bail!(
+                "resume --set {item}: `{key}` would change the recorded run's trajectory, so its continuation would not be that run; allowed on resume: {} (start a new run with `vesipair run` to change anything else)",
+                RESUME_KEYS.join(", ")
+            );
+        }
+    }
+    Ok(Scene::from_toml_str(recorded, set)?)
+}
+
+pub(crate) fn cmd_resume(
+    path: &Path,
+    set: &[String],
+    json: Option<&Path>,
+    quiet: bool,
+) -> Result<()> {
     let log = Log::open(path)?;
     if let Some(w) = log.warning() {
         eprintln!("warning: {}: {w}", path.display());
     }
-    if log.status() == Some(RunStatus::Complete) {
-        bail!(
+    match log.status() {
+        Some(RunStatus::Complete) => bail!(
             "{} is the log of a completed run: nothing to resume (its summary: vesipair inspect {})",
             path.display(),
             path.display()
-        );
+        ),
+        Some(RunStatus::Failed) if set.is_empty() => {
+            let reason = log
+                .metadata(SUMMARY_RECORD)
+                .and_then(|m| m.get(REASON_KEY))
+                .map_or("no reason recorded", String::as_str);
+            bail!(
+                "{} is the log of a failed run ({reason}); resumed unchanged it would fail the same way: lift what stopped it with --set (allowed: {})",
+                path.display(),
+                RESUME_KEYS.join(", ")
+            )
+        }
+        _ => {}
     }
+    check_optional_output("--json", json)?;
     let point = resume_point(&log)?;
-    let scene = Scene::from_toml_str(&point.info.scene_toml, &[])
+    let scene = resumed_scene(&point.info.scene_toml, set)
         .with_context(|| format!("the scene recorded in {}", path.display()))?;
+    init_threads(scene.solver.threads)?;
     if !quiet {
         eprintln!(
             "resuming {} from the checkpoint at step {} (t = {:.5}; the log reached step {})",
@@ -235,21 +389,58 @@ pub(crate) fn cmd_resume(path: &Path, summary_path: Option<&Path>, quiet: bool) 
             point.last_recorded_step
         );
     }
-    // Copy the log up to the checkpoint into a new file, then put it in the old one's
-    // place: the old log is replaced only once the copy is on disk.
+    let recorder = copy_until_checkpoint(&log, &point, &scene, set)?;
+    drop(log);
     let tmp = path.with_extension("resume.tmp");
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot replace {} by {}", path.display(), tmp.display()))?;
+    let outputs = Outputs {
+        log: path,
+        json,
+        quiet,
+        resume: resume_command(path, json, None, quiet),
+    };
+    execute(&scene, point.start, recorder, &outputs)
+}
+
+/// Copies the log up to the checkpoint into `LOG.resume.tmp` (the old log is replaced
+/// only once the copy is on disk), with the run record's scene replaced by the resumed
+/// one when `--set` changed it, and a `/log` note of the changes.
+fn copy_until_checkpoint(
+    log: &Log,
+    point: &ResumePoint,
+    scene: &Scene,
+    set: &[String],
+) -> Result<Recorder> {
+    let tmp = log.path().with_extension("resume.tmp");
     let colors = TensionColors {
         min: point.info.tension_color_min,
         max: point.info.tension_color_max,
     };
-    let mut recorder = Recorder::create(&tmp, &scene, point.start.state.vesicles.len(), colors)?;
+    let mut recorder = Recorder::create(&tmp, scene, point.start.state.vesicles.len(), colors)?;
     for f in log.raw(None, Selection::Steps(0, point.step))? {
-        recorder.write_raw(&f.topic, f.step, f.log_time, f.data)?;
+        let data = if f.topic == topics::RUN && !set.is_empty() {
+            let mut info = point.info.clone();
+            info.scene_toml = scene.to_toml_string();
+            info.encode_to_vec()
+        } else {
+            f.data
+        };
+        recorder.write_raw(&f.topic, f.step, f.log_time, data)?;
+    }
+    if !set.is_empty() {
+        let state = &point.start.state;
+        let note = format!(
+            "resumed at step {} with {}",
+            point.step,
+            set.iter()
+                .map(|s| format!("--set {s}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        recorder.log(LogLevel::Info, state.step, state.time, &note);
     }
     recorder.mark_recorded(&point.start.state);
     recorder.sync()?;
-    drop(log);
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot replace {} by {}", path.display(), tmp.display()))?;
-    execute(&scene, point.start, recorder, path, summary_path, quiet)
+    Ok(recorder)
 }

@@ -3,6 +3,7 @@
 
 use crate::sweep_runner::{run_sweep, RunOptions, Tally};
 use std::path::PathBuf;
+use vesipair::cli::{count, number};
 use vesipair::config::Scene;
 use vesipair::sweep::{
     open_or_create, parse_list, parse_regions, parse_spacing, Shard, SpecRequest, SweepError,
@@ -138,18 +139,27 @@ pub fn execute(
     let counts = manifest.counts();
     let per_region: Vec<String> = counts.iter().map(|(r, n)| format!("{r}: {n}")).collect();
     let s = &manifest.spec;
+    let list = |v: &[f64]| v.iter().map(|x| number(*x)).collect::<Vec<_>>().join(", ");
+    // the longer passage applies only if the lattice has points that close
+    let near = if manifest.points.iter().any(|p| p.y0 <= s.near_y) {
+        format!(
+            " (±{} a for y0 ≤ {} a)",
+            number(s.extent_near),
+            number(s.near_y)
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "{} sweep {}: {} points (per region, boundary points in both: {}); Ca {:?}, ν {:?}; x from −{} to {} a ({} a for y0 ≤ {} a); shard {shard}",
+        "{} sweep {}: {} (per region, boundary points in both: {}); Ca {}, ν {}; x from −{} to {} a{near}; shard {shard}",
         if created { "new" } else { "existing" },
         args.dir.join(vesipair::sweep::MANIFEST_FILE).display(),
-        manifest.points.len(),
+        count(manifest.points.len(), "point", "points"),
         per_region.join(", "),
-        s.capillaries,
-        s.reduced_volumes,
-        s.extent,
-        s.extent,
-        s.extent_near,
-        s.near_y,
+        list(&s.capillaries),
+        list(&s.reduced_volumes),
+        number(s.extent),
+        number(s.extent),
     );
     if args.dry_run {
         let dt = manifest.scene()?.time.dt;
@@ -182,7 +192,9 @@ pub fn execute(
             );
         }
         println!(
-            "about {steps:.3e} steps in this shard at dt = {dt} η a³/κ (R12.x advancing at Ca·y0; the close passages add more)"
+            "about {} steps in this shard at dt = {} η a³/κ (R12.x advancing at Ca·y0; the close passages add more)",
+            number(steps.round()),
+            number(dt)
         );
         return Ok(Tally::default());
     }

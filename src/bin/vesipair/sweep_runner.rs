@@ -73,8 +73,8 @@ impl fmt::Display for Tally {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "sweep: {} points in this shard: {} done, {} skipped (already complete), {} resumed, {} failed, {} failed before (not retried), {} interrupted; wall time {:.1} s",
-            self.in_shard,
+            "sweep: {} in this shard: {} done, {} skipped (already complete), {} resumed, {} failed, {} failed before (not retried), {} interrupted; wall time {:.1} s",
+            vesipair::cli::count(self.in_shard, "point", "points"),
             self.done,
             self.skipped,
             self.resumed,
@@ -236,19 +236,21 @@ fn run_point(opts: &RunOptions, point: &SweepPoint, act: Action) -> Outcome {
         Action::Resume => {
             c.arg("resume")
                 .arg(&log)
-                .arg("--summary")
+                .arg("--json")
                 .arg(&summary)
+                .arg("--threads")
+                .arg(opts.threads.to_string())
                 .arg("-q");
         }
         _ => {
-            c.arg("run").arg(dir.join(SCENE_FILE));
+            c.arg("run").arg("--scene").arg(dir.join(SCENE_FILE));
             for o in point.overrides() {
                 c.arg("--set").arg(o);
             }
             c.arg("--out")
                 .arg(&log)
                 .arg("--overwrite")
-                .arg("--summary")
+                .arg("--json")
                 .arg(&summary)
                 .arg("--threads")
                 .arg(opts.threads.to_string())
