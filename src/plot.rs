@@ -142,6 +142,8 @@ pub struct ValueMap {
     pub value_label: String,
     /// Decades of the colour scale below the largest value.
     pub decades: f64,
+    /// Lines of text under the title (the top margin grows by a line each).
+    pub notes: Vec<String>,
 }
 
 /// Colour of `t` in [0, 1] on a blue–green–yellow ramp (viridis-like).
@@ -244,10 +246,12 @@ fn axes_svg(
 }
 
 impl ValueMap {
-    /// Renders the map as a standalone SVG document (640 × 480 px).
+    /// Renders the map as a standalone SVG document (640 × 480 px, 16 px taller per note).
     pub fn to_svg(&self) -> String {
-        let (w, h) = (640.0, 480.0);
-        let (l, r, t, b) = (70.0, 130.0, 40.0, 55.0);
+        // each note takes a line of the top margin, the plot keeps its size
+        let lines = self.notes.len() as f64;
+        let (w, h) = (640.0, 480.0 + 16.0 * lines);
+        let (l, r, t, b) = (70.0, 130.0, 40.0 + 16.0 * lines, 55.0);
         let (x0, x1) = self.x_range;
         let (y0, y1) = self.y_range;
         let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
@@ -273,6 +277,15 @@ impl ValueMap {
             self.y_range,
             &self.title,
         );
+        for (k, note) in self.notes.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                r##"<text x="{}" y="{}" text-anchor="middle" fill="#444">{}</text>"##,
+                w / 2.0,
+                40.0 + 16.0 * k as f64,
+                esc(note)
+            );
+        }
         for &(x, y, v) in self
             .points
             .iter()
@@ -384,8 +397,10 @@ mod tests {
             points: vec![(0.5, 0.5, 1e-2), (1.0, 1.0, 1.0), (1.5, 1.5, f64::NAN)],
             value_label: "v".into(),
             decades: 4.0,
+            notes: vec!["total: f = 1".into()],
         };
         let map = m.to_svg();
+        assert!(map.contains("total: f = 1") && map.contains(r#"height="496""#));
         // three point squares (one open), 40 colour-bar cells, the frame, the background
         assert_eq!(map.matches("<rect").count(), 3 + 40 + 2);
         assert!(map.contains("#fde725") && map.contains("no value"), "{map}");

@@ -8,3 +8,4 @@ mod runs;
 mod stability;
 mod stokes_sphere;
 mod sweep;
+mod tools_cli;

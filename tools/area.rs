@@ -11,16 +11,24 @@ use anyhow::{bail, Result};
 use clap::Parser;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use vesipair::analysis::area::{advected_face_area_changes, face_area_stats, FaceAreaStats};
+use vesipair::cli::{count, number};
 use vesipair::log::reader::Selection;
 use vesipair::log::runlog::{RecordedMesh, RecordedState, RunLog};
 use vesipair::plot::{Chart, Series};
 
-/// Area conservation of a recorded run (the appendix figures of Gires et al. 2014).
+/// The paper's appendix diagnostics of a run log: face-area change per step, area and
+/// volume drift.
 ///
-/// Face-area changes are dimensionless; time in η a³/κ.
+/// Gires et al. 2014, appendix. Face-area changes are dimensionless; time in η a³/κ.
+/// Needs a log with every state recorded (record.every = 1, the default).
 #[derive(Parser)]
-#[command(version, about)]
+#[command(
+    name = "vesipair-area",
+    version,
+    after_help = "Example:\n  vesipair-area run.mcap --plot area.svg --json area.json"
+)]
 struct Args {
     /// Run log (MCAP) written by `vesipair run`.
     log: PathBuf,
@@ -31,10 +39,11 @@ struct Args {
     /// Summary over the run (JSON).
     #[arg(long, value_name = "FILE.json")]
     json: Option<PathBuf>,
-    /// Charts: PREFIX_faces.svg (max change and bin shares against time) and
-    /// PREFIX_global.svg (area, volume, reduced-volume drift against time).
-    #[arg(long, value_name = "PREFIX")]
-    plot: Option<String>,
+    /// Two charts: FILE.svg, the largest face-area change and the bin shares against
+    /// time; and FILE-global.svg beside it (from the stem of FILE), the area, volume and
+    /// reduced-volume drift against time.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     gaps: common::GapOption,
 }
@@ -70,9 +79,25 @@ fn reduced_volume(area: f64, volume: f64) -> f64 {
     6.0 * std::f64::consts::PI.sqrt() * volume / area.powf(1.5)
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     common::quiet_broken_pipe();
     let args = Args::parse();
+    common::exit(area(&args))
+}
+
+/// The second chart of `--plot FILE.svg`: FILE-global.svg.
+fn global_chart_path(plot: &Path) -> PathBuf {
+    common::sibling_chart(plot, "global")
+}
+
+fn area(args: &Args) -> Result<()> {
+    let global = args.plot.as_deref().map(global_chart_path);
+    common::check_outputs(&[
+        ("--csv", args.csv.as_deref()),
+        ("--json", args.json.as_deref()),
+        ("--plot", args.plot.as_deref()),
+        ("--plot", global.as_deref()),
+    ])?;
     let run = common::open_run(&args.log, args.gaps.allow_gaps)?;
     let dt = run.scene().time.dt;
     let steps = step_records(&run)?;
@@ -92,8 +117,8 @@ fn main() -> Result<()> {
     if let Some(path) = &args.json {
         write_json(path, &args.log, dt, rows.len(), &summary)?;
     }
-    if let Some(prefix) = &args.plot {
-        write_plots(prefix, &args.log, &rows, &steps)?;
+    if let Some(path) = &args.plot {
+        write_plots(path, &args.log, &rows, &steps)?;
     }
     Ok(())
 }
@@ -203,30 +228,38 @@ fn summarize(rows: &[Row], steps: &BTreeMap<u64, StepRecord>) -> Summary {
 
 fn print_summary(log: &Path, dt: f64, rows: &[Row], s: &Summary) {
     println!(
-        "{}: {} steps with face-area data (dt = {dt})",
+        "{}: {} with face-area data (dt = {})",
         log.display(),
-        rows.len()
+        count(rows.len(), "step", "steps"),
+        number(dt)
     );
     println!(
-        "  largest face-area change over the run   {:.3e}",
-        s.max_change
+        "  largest face-area change over the run   {}",
+        number(s.max_change)
     );
     println!(
-        "  median over steps of the per-step max   {:.3e}",
-        s.median_max
+        "  median over steps of the per-step max   {}",
+        number(s.median_max)
     );
-    let m = s.mean_shares;
-    println!("  mean share of faces per bin  [0,1e-4] {:.4}  (1e-4,1e-3] {:.4}  (1e-3,1e-2] {:.4}  >1e-2 {:.2e}", m[0], m[1], m[2], m[3]);
+    let m = s.mean_shares.map(number);
     println!(
-        "  largest share above 1e-2 in any step     {:.3e}",
-        s.worst_share_above
+        "  mean share of faces per bin  [0,1e-4] {}  (1e-4,1e-3] {}  (1e-3,1e-2] {}  >1e-2 {}",
+        m[0], m[1], m[2], m[3]
     );
     println!(
-        "  largest drift made by one step (before the projection): area {:.2e}, volume {:.2e}",
-        s.before.0, s.before.1
+        "  largest share above 1e-2 in any step     {}",
+        number(s.worst_share_above)
     );
-    let d = s.recorded;
-    println!("  recorded-state drift (after projection): area {:.2e}, volume {:.2e}, reduced volume {:.2e}", d[0], d[1], d[2]);
+    println!(
+        "  largest drift made by one step (before the projection): area {}, volume {}",
+        number(s.before.0),
+        number(s.before.1)
+    );
+    let d = s.recorded.map(number);
+    println!(
+        "  recorded-state drift (after projection): area {}, volume {}, reduced volume {}",
+        d[0], d[1], d[2]
+    );
 }
 
 /// About 20 rows, evenly spread.
@@ -237,10 +270,16 @@ fn print_table(rows: &[Row]) {
     );
     let every = (rows.len() / 20).max(1);
     for r in rows.iter().step_by(every) {
-        let s = r.faces.shares;
+        let s = r.faces.shares.map(number);
         println!(
-            "{:>8} {:>10.5} {:>11.3e} {:>8.4} {:>8.4} {:>8.4} {:>9.2e}",
-            r.step, r.time, r.faces.max, s[0], s[1], s[2], s[3]
+            "{:>8} {:>10} {:>11} {:>8} {:>8} {:>8} {:>9}",
+            r.step,
+            number(r.time),
+            number(r.faces.max),
+            s[0],
+            s[1],
+            s[2],
+            s[3]
         );
     }
 }
@@ -298,22 +337,19 @@ fn write_json(path: &Path, log: &Path, dt: f64, steps: usize, s: &Summary) -> Re
     )
 }
 
-/// PREFIX_faces.svg and PREFIX_global.svg, at most about 800 points per series (keeps
-/// the SVG small).
+/// The face-area chart to `path` and the drift chart beside it ([`global_chart_path`]),
+/// at most about 800 points per series (keeps the SVG small).
 fn write_plots(
-    prefix: &str,
+    path: &Path,
     log: &Path,
     rows: &[Row],
     steps: &BTreeMap<u64, StepRecord>,
 ) -> Result<()> {
     let stride = rows.len().div_ceil(800).max(1);
     let rows: Vec<&Row> = rows.iter().step_by(stride).collect();
+    common::write(path, &faces_chart(log, &rows).to_svg())?;
     common::write(
-        &PathBuf::from(format!("{prefix}_faces.svg")),
-        &faces_chart(log, &rows).to_svg(),
-    )?;
-    common::write(
-        &PathBuf::from(format!("{prefix}_global.svg")),
+        &global_chart_path(path),
         &global_chart(log, &rows, steps).to_svg(),
     )
 }

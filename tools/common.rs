@@ -1,10 +1,116 @@
-//! What every offline tool shares: the `--allow-gaps` option, opening a run log with its
-//! warnings, and writing CSV, JSON and SVG outputs.
+//! What every offline tool shares: the `--allow-gaps` option, the report of an error,
+//! opening a run log with its warnings, refusing a run given twice, and writing CSV, JSON
+//! and SVG outputs.
 #![allow(dead_code)]
 
-use anyhow::{Context, Result};
-use std::path::Path;
+use anyhow::{bail, Context, Result};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use vesipair::log::runlog::RunLog;
+
+/// The end of a tool's `main`: the error of `result`, if any, said once on stderr
+/// (`error: …`, then each cause it does not already quote) and a failing exit code.
+pub fn exit(result: Result<()>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let e: &(dyn std::error::Error + 'static) = e.as_ref();
+            vesipair::cli::print_error(e);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Checks, before any work, every output file given (`(option, path)`): a result must
+/// not be computed only to be lost to a missing folder.
+pub fn check_outputs(outputs: &[(&str, Option<&Path>)]) -> Result<()> {
+    for (option, path) in outputs {
+        vesipair::cli::check_optional_output(option, *path)?;
+    }
+    Ok(())
+}
+
+/// The second chart of a tool that writes two from one `--plot FILE.svg`: `FILE-SUFFIX.svg`
+/// beside it (the extension of `path`, `svg` if it has none).
+pub fn sibling_chart(path: &Path, suffix: &str) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "chart".into(), |s| s.to_string_lossy());
+    let ext = path
+        .extension()
+        .map_or_else(|| "svg".into(), |e| e.to_string_lossy());
+    path.with_file_name(format!("{stem}-{suffix}.{ext}"))
+}
+
+/// An initial offset (a) for people: [`vesipair::cli::number`] of it, with 0 for what is
+/// below 1e-9 a. Offsets are recovered from the membrane centroids, so one set to 0 reads
+/// back as round-off (5e-17), which is not a value anyone set.
+pub fn offset_text(x: f64) -> String {
+    vesipair::cli::number(if x.abs() < 1e-9 { 0.0 } else { x })
+}
+
+/// The width of a table's `log` column: the longest name, at least that of the header.
+pub fn name_width<'a>(names: impl Iterator<Item = &'a str>) -> usize {
+    names.map(|n| n.chars().count()).fold(3, usize::max)
+}
+
+/// Refuses a run given twice: the same file (by its canonical path), or two logs of the
+/// same run (a copy; equal `physics`, the scene keys that change a trajectory with the
+/// offsets: [`vesipair::config::physics_keys`]). Either would count one run twice in a
+/// fit. `physics` are the physics keys of the logs at `paths`, in order.
+pub fn refuse_repeats(paths: &[PathBuf], physics: &[BTreeMap<String, String>]) -> Result<()> {
+    let logs: Vec<(&Path, &BTreeMap<String, String>)> =
+        paths.iter().map(PathBuf::as_path).zip(physics).collect();
+    let canonical: Vec<PathBuf> = logs
+        .iter()
+        .map(|(p, _)| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()))
+        .collect();
+    for j in 1..logs.len() {
+        for i in 0..j {
+            let (a, b) = (logs[i].0.display(), logs[j].0.display());
+            if canonical[i] == canonical[j] {
+                let also = if logs[i].0 == logs[j].0 {
+                    String::new()
+                } else {
+                    format!(" (also as {b})")
+                };
+                bail!("the log {a} is given twice{also}: it would count twice");
+            }
+            if logs[i].1 == logs[j].1 {
+                bail!(
+                    "{a} and {b} hold the same run (every scene key that changes the physics is equal, the offsets pair.y0 and pair.z0 included; a copy?): it would count twice, so give one of them"
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Per key of `keys`, the line `key: V1 in a.mcap, b.mcap; V2 in c.mcap` over `logs`
+/// (`(name, scene keys)`), for an error that names what differs and where.
+pub fn describe_differences(
+    logs: &[(String, &BTreeMap<String, String>)],
+    keys: &[String],
+) -> String {
+    let mut lines = Vec::new();
+    for key in keys {
+        let mut by_value: Vec<(String, Vec<&str>)> = Vec::new();
+        for (name, set) in logs {
+            let value = set.get(key).map_or("(not set)".to_string(), Clone::clone);
+            match by_value.iter_mut().find(|(v, _)| *v == value) {
+                Some((_, names)) => names.push(name),
+                None => by_value.push((value, vec![name])),
+            }
+        }
+        let parts: Vec<String> = by_value
+            .iter()
+            .map(|(v, names)| format!("{v} in {}", names.join(", ")))
+            .collect();
+        lines.push(format!("  {key}: {}", parts.join("; ")));
+    }
+    lines.join("\n")
+}
 
 /// Restores the default SIGPIPE action, so that output piped into `head` ends the tool
 /// quietly instead of a panic in `println!`.

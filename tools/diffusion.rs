@@ -3,30 +3,45 @@
 //! `vesipair sweep`, by the trapezoid rule on its lattice, per region (the paper's
 //! Table 1) and in total, with the far-field estimate of the tail beyond the lattice.
 //! Replays the logs (Δy, Δz from R12 of each), never simulates.
+//!
+//! The paper's total is over its full lattice, regions A, B and C ([0,8]²). The total of a
+//! sweep of fewer regions is the sum over those only, so it is marked partial (`total
+//! (partial: region A only)` in the text and chart, `partial` in CSV and JSON) and set
+//! beside the paper's values of the same regions, not beside its full total.
 
 #[path = "common.rs"]
 mod common;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use vesipair::analysis::diffusion::{
     by_region, integrand, tail, total, Coefficients, Sample, Tail,
 };
 use vesipair::analysis::displacement::displacement;
+use vesipair::cli::{count, number};
 use vesipair::log::format::RunStatus;
 use vesipair::plot::ValueMap;
 use vesipair::sweep::{Manifest, Region};
 
-/// Self-diffusion coefficients f_y, f_z of a sweep (lengths in a; f dimensionless,
-/// D_s,α = φ γ̇ a² f_α).
+/// Self-diffusion coefficients f_y, f_z of a sweep per region and in total, with the tail.
+///
+/// Lengths in a; f dimensionless, D_s,α = φ γ̇ a² f_α. The total of a sweep that does not
+/// cover regions A, B and C is marked partial and compared with the paper's values of
+/// the same regions.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(
+    name = "vesipair-diffusion",
+    version,
+    after_help = "Example:\n  vesipair-diffusion runs/table1 --csv f.csv --json f.json --plot f.svg"
+)]
 struct Args {
     /// Sweep directory written by `vesipair sweep` (holds sweep.json and points/).
     dir: PathBuf,
-    /// The table (one row per group and region) as CSV.
+    /// The table (one row per group and region; `partial` marks a total over fewer
+    /// regions than A, B and C) as CSV.
     #[arg(long, value_name = "FILE.csv")]
     csv: Option<PathBuf>,
     /// Table, tail fit and per-point displacements (a) as JSON.
@@ -52,6 +67,50 @@ struct PointRow {
     delta: Option<(f64, f64)>,
     /// Why there is no displacement (missing, unreadable, incomplete).
     problem: Option<String>,
+}
+
+/// The paper's total over its full lattice, regions A, B and C: f_y (± 10 %), f_z.
+const PAPER_TOTAL: (f64, f64) = (0.032, 0.011);
+
+/// The regions a sweep covers: its total is the paper's total only if they are A, B, C.
+struct Coverage {
+    regions: BTreeSet<Region>,
+}
+
+impl Coverage {
+    /// A total over fewer regions than the paper's full lattice.
+    fn partial(&self) -> bool {
+        Region::ALL.iter().any(|r| !self.regions.contains(r))
+    }
+
+    /// `total`, or `total (partial: region A only)`.
+    fn total_label(&self) -> String {
+        if !self.partial() {
+            return "total".into();
+        }
+        let names: Vec<String> = self.regions.iter().map(Region::to_string).collect();
+        let list = match names.as_slice() {
+            [one] => format!("region {one}"),
+            [rest @ .., last] => format!("regions {} and {last}", rest.join(", ")),
+            [] => "no region".into(),
+        };
+        format!("total (partial: {list} only)")
+    }
+
+    /// The paper's values `(f_y, f_z)` over the same regions: its total for the full
+    /// lattice, else the sum of its per-region values.
+    fn paper_total(&self) -> (f64, f64) {
+        if !self.partial() {
+            return PAPER_TOTAL;
+        }
+        let (y, z) = self.regions.iter().fold((0.0, 0.0), |(y, z), r| {
+            let (py, pz) = r.paper_values();
+            (y + py, z + pz)
+        });
+        // the paper gives three decimals: 0.028 + 0.003 is 0.031, not 0.031000000000000003
+        let round = |x: f64| (x * 1e3).round() / 1e3;
+        (round(y), round(z))
+    }
 }
 
 struct Group {
@@ -86,28 +145,65 @@ impl Group {
     }
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     common::quiet_broken_pipe();
     let args = Args::parse();
+    common::exit(run(&args))
+}
+
+fn run(args: &Args) -> Result<()> {
+    common::check_outputs(&[
+        ("--csv", args.csv.as_deref()),
+        ("--json", args.json.as_deref()),
+    ])?;
     let manifest = Manifest::load(&args.dir)?;
+    // every map of --plot, one per (Ca, ν) group, before any log is read
+    if let Some(path) = &args.plot {
+        for k in 0..group_count(&manifest) {
+            common::check_outputs(&[("--plot", Some(&map_path(path, k)))])?;
+        }
+    }
+    let coverage = Coverage {
+        regions: manifest.spec.regions.iter().copied().collect(),
+    };
     let side = lattice_side(&manifest);
     let mut groups = read_groups(&args.dir, &manifest, args.gaps.allow_gaps);
     for g in &mut groups {
         g.integrate(side, args.tail_min_distance);
     }
     for g in &groups {
-        print_group(g, side, args.tail_min_distance);
+        print_group(g, &coverage, side, args.tail_min_distance);
     }
     if let Some(path) = &args.csv {
-        write_csv(path, &groups)?;
+        write_csv(path, &groups, &coverage)?;
     }
     if let Some(path) = &args.json {
-        write_json(path, &args.dir, &groups)?;
+        write_json(path, &args.dir, &groups, &coverage)?;
     }
     if let Some(path) = &args.plot {
-        write_plots(path, &groups, side)?;
+        write_plots(path, &groups, &coverage, side)?;
     }
     Ok(())
+}
+
+/// The number of (Ca, ν) groups of the sweep's points.
+fn group_count(manifest: &Manifest) -> usize {
+    let mut seen: Vec<(f64, f64)> = Vec::new();
+    for p in &manifest.points {
+        if !seen.contains(&(p.capillary, p.reduced_volume)) {
+            seen.push((p.capillary, p.reduced_volume));
+        }
+    }
+    seen.len()
+}
+
+/// The map of group `k` (0-based): `path` for the first, `STEM-2.svg` … beside it.
+fn map_path(path: &Path, k: usize) -> PathBuf {
+    if k == 0 {
+        path.to_path_buf()
+    } else {
+        common::sibling_chart(path, &(k + 1).to_string())
+    }
 }
 
 /// Side (a) of the square the sweep's regions cover.
@@ -169,7 +265,12 @@ fn read_point(path: &Path, allow_gaps: bool) -> (Option<(f64, f64)>, Option<Stri
             None,
             Some("run not finished (no summary: still running or killed)".into()),
         ),
-        Err(e) => (None, Some(format!("{e:#}"))),
+        Err(e) => {
+            // on one line, each cause said once
+            let e: &(dyn std::error::Error + 'static) = e.as_ref();
+            let text = vesipair::cli::error_report(e).replace("\n  because: ", ": ");
+            (None, Some(text))
+        }
     }
 }
 
@@ -182,7 +283,10 @@ fn read_delta(path: &Path, allow_gaps: bool) -> Result<((f64, f64), Option<RunSt
     Ok(((d.delta_y, d.delta_z), run.status()))
 }
 
-fn write_csv(path: &Path, groups: &[Group]) -> Result<()> {
+/// One row per region, the total and the tail, per group; `partial` is true on the total
+/// of a sweep over fewer regions than A, B and C, whose paper values are then those of
+/// the same regions.
+fn write_csv(path: &Path, groups: &[Group], coverage: &Coverage) -> Result<()> {
     let header = [
         "capillary",
         "reduced_volume",
@@ -193,10 +297,11 @@ fn write_csv(path: &Path, groups: &[Group]) -> Result<()> {
         "missing",
         "paper_f_y",
         "paper_f_z",
+        "partial",
     ];
     let mut table = Vec::new();
     for g in groups {
-        let mut row = |name: String, c: &Coefficients, paper: Option<(f64, f64)>| {
+        let mut row = |name: String, c: &Coefficients, paper: Option<(f64, f64)>, partial| {
             table.push(vec![
                 g.capillary.to_string(),
                 g.reduced_volume.to_string(),
@@ -207,12 +312,14 @@ fn write_csv(path: &Path, groups: &[Group]) -> Result<()> {
                 c.missing.to_string(),
                 paper.map_or(String::new(), |p| p.0.to_string()),
                 paper.map_or(String::new(), |p| p.1.to_string()),
+                bool::to_string(&partial),
             ]);
         };
         for (r, c) in &g.regions {
-            row(r.to_string(), c, Some(r.paper_values()));
+            row(r.to_string(), c, Some(r.paper_values()), false);
         }
-        row("total".into(), &g.total, Some((0.032, 0.011)));
+        let paper = Some(coverage.paper_total());
+        row("total".into(), &g.total, paper, coverage.partial());
         if let Some(t) = &g.tail {
             let c = Coefficients {
                 f_y: t.f_y,
@@ -220,14 +327,15 @@ fn write_csv(path: &Path, groups: &[Group]) -> Result<()> {
                 points: t.points,
                 missing: 0,
             };
-            row("tail".into(), &c, None);
+            row("tail".into(), &c, None, false);
         }
     }
     common::write_csv(path, &header, &table)
 }
 
-fn write_json(path: &Path, dir: &Path, groups: &[Group]) -> Result<()> {
-    let groups_json: Vec<serde_json::Value> = groups.iter().map(group_json).collect();
+fn write_json(path: &Path, dir: &Path, groups: &[Group], coverage: &Coverage) -> Result<()> {
+    let groups_json: Vec<serde_json::Value> =
+        groups.iter().map(|g| group_json(g, coverage)).collect();
     common::write_json(
         path,
         &serde_json::json!({
@@ -238,7 +346,9 @@ fn write_json(path: &Path, dir: &Path, groups: &[Group]) -> Result<()> {
     )
 }
 
-fn group_json(g: &Group) -> serde_json::Value {
+/// A group's table and points; its `total` says whether it is `partial` and over which
+/// `regions`, with the paper's values of the same regions.
+fn group_json(g: &Group, coverage: &Coverage) -> serde_json::Value {
     let regions: BTreeMap<String, serde_json::Value> = g
         .regions
         .iter()
@@ -266,8 +376,14 @@ fn group_json(g: &Group) -> serde_json::Value {
     serde_json::json!({
         "capillary": g.capillary, "reduced_volume": g.reduced_volume,
         "regions": regions,
-        "total": {"f_y": g.total.f_y, "f_z": g.total.f_z, "points": g.total.points, "missing": g.total.missing},
-        "paper_total_f_y": 0.032,
+        "total": {
+            "f_y": g.total.f_y, "f_z": g.total.f_z, "points": g.total.points, "missing": g.total.missing,
+            "partial": coverage.partial(),
+            "regions": coverage.regions.iter().map(Region::to_string).collect::<Vec<_>>(),
+            "paper_f_y": coverage.paper_total().0, "paper_f_z": coverage.paper_total().1,
+        },
+        "paper_total_f_y": PAPER_TOTAL.0,
+        "paper_total_f_z": PAPER_TOTAL.1,
         "tail": g.tail.map(|t| serde_json::json!({
             "c1": t.c1, "c2": t.c2, "points": t.points, "rms_residual": t.rms_residual,
             "outside_side": t.side, "f_z_y_min": t.y_min, "f_y": t.f_y, "f_z": t.f_z,
@@ -277,22 +393,21 @@ fn group_json(g: &Group) -> serde_json::Value {
     })
 }
 
-/// One map per group: `path` for the first, `STEM-2.svg` … beside it for the others.
-fn write_plots(path: &Path, groups: &[Group], side: f64) -> Result<()> {
+/// One map per group ([`map_path`]), its total (marked partial if it is) under the title.
+fn write_plots(path: &Path, groups: &[Group], coverage: &Coverage, side: f64) -> Result<()> {
     for (k, g) in groups.iter().enumerate() {
-        let file = if k == 0 {
-            path.to_path_buf()
-        } else {
-            let stem = path
-                .file_stem()
-                .map_or("diffusion".into(), |s| s.to_string_lossy());
-            path.with_file_name(format!("{stem}-{}.svg", k + 1))
-        };
         let map = ValueMap {
             title: format!(
                 "(Δy/2)²·y0 over the initial offsets, Ca = {}, ν = {}",
-                g.capillary, g.reduced_volume
+                number(g.capillary),
+                number(g.reduced_volume)
             ),
+            notes: vec![format!(
+                "{}: f_y = {}, f_z = {}",
+                coverage.total_label(),
+                number(g.total.f_y),
+                number(g.total.f_z)
+            )],
             x_label: "y0 (a)".into(),
             y_label: "z0 (a)".into(),
             x_range: (-0.2, side + 0.2),
@@ -311,49 +426,58 @@ fn write_plots(path: &Path, groups: &[Group], side: f64) -> Result<()> {
             value_label: "(Δy/2)² y0 (a³), log scale".into(),
             decades: 5.0,
         };
-        common::write(&file, &map.to_svg())?;
+        common::write(&map_path(path, k), &map.to_svg())?;
     }
     Ok(())
 }
 
-fn print_group(g: &Group, side: f64, min_distance: f64) {
+/// The group's table: per region, the total (marked partial if it is, beside the paper's
+/// values of the same regions) and the tail; then the points without a result.
+fn print_group(g: &Group, coverage: &Coverage, side: f64, min_distance: f64) {
     println!(
-        "Ca = {}, ν = {}: {} points, {} with a complete run",
-        g.capillary,
-        g.reduced_volume,
-        g.rows.len(),
+        "Ca = {}, ν = {}: {}, {} with a complete run",
+        number(g.capillary),
+        number(g.reduced_volume),
+        count(g.rows.len(), "point", "points"),
         g.total.points
     );
+    let label = coverage.total_label();
+    let w = label.chars().count().max(8);
     println!(
-        "{:<8} {:>11} {:>11} {:>8} {:>8} {:>11} {:>11}",
+        "{:<w$} {:>11} {:>11} {:>8} {:>8} {:>11} {:>11}",
         "region", "f_y", "f_z", "points", "missing", "paper f_y", "paper f_z"
     );
-    for (r, c) in &g.regions {
-        let (py, pz) = r.paper_values();
+    let line = |name: &str, c: &Coefficients, paper: (String, String)| {
         println!(
-            "{:<8} {:>11.5} {:>11.5} {:>8} {:>8} {:>11} {:>11}",
-            r.to_string(),
-            c.f_y,
-            c.f_z,
+            "{name:<w$} {:>11} {:>11} {:>8} {:>8} {:>11} {:>11}",
+            number(c.f_y),
+            number(c.f_z),
             c.points,
             c.missing,
-            py,
-            pz
+            paper.0,
+            paper.1
+        );
+    };
+    for (r, c) in &g.regions {
+        let (py, pz) = r.paper_values();
+        line(&r.to_string(), c, (number(py), number(pz)));
+    }
+    let (py, pz) = coverage.paper_total();
+    if coverage.partial() {
+        line(&label, &g.total, (number(py), number(pz)));
+        println!(
+            "(the paper's values of the same regions; its total over the full lattice, regions A, B and C, is f_y = {} ± 10 %, f_z = {})",
+            number(PAPER_TOTAL.0),
+            number(PAPER_TOTAL.1)
+        );
+    } else {
+        line(
+            &label,
+            &g.total,
+            (format!("{} ±10%", number(py)), number(pz)),
         );
     }
-    println!(
-        "{:<8} {:>11.5} {:>11.5} {:>8} {:>8} {:>11} {:>11}",
-        "total", g.total.f_y, g.total.f_z, g.total.points, g.total.missing, "0.032 ±10%", "0.011"
-    );
-    match &g.tail {
-        Some(t) => println!(
-            "tail outside [0,{side}]² (far-field decay Δy = (c1 b² + c2 y0²)/b⁴, Δz = Δy z0/y0, fitted to {} points with b ≥ {min_distance} a: c1 = {:.4e}, c2 = {:.4e} a², rms residual {:.2e} a): f_y ≈ {:.5}, f_z ≈ {:.5} (f_z cut at y0 ≥ {} a; it diverges as the cut goes to 0)",
-            t.points, t.c1, t.c2, t.rms_residual, t.f_y, t.f_z, t.y_min
-        ),
-        None => println!(
-            "tail: not estimated (fewer than two complete points with b = √(y0² + z0²) ≥ {min_distance} a, or a degenerate fit)"
-        ),
-    }
+    print_tail(g.tail.as_ref(), side, min_distance);
     let missing: Vec<&PointRow> = g.rows.iter().filter(|r| r.delta.is_none()).collect();
     if !missing.is_empty() {
         println!(
@@ -364,11 +488,26 @@ fn print_group(g: &Group, side: f64, min_distance: f64) {
             println!(
                 "  {} (y0 = {}, z0 = {}): {}",
                 r.id,
-                r.y0,
-                r.z0,
+                number(r.y0),
+                number(r.z0),
                 r.problem.as_deref().unwrap_or("?")
             );
         }
     }
     println!();
+}
+
+fn print_tail(tail: Option<&Tail>, side: f64, min_distance: f64) {
+    let n = number;
+    match tail {
+        Some(t) => println!(
+            "tail outside [0,{}]² (far-field decay Δy = (c1 b² + c2 y0²)/b⁴, Δz = Δy z0/y0, fitted to {} with b ≥ {} a: c1 = {}, c2 = {} a², rms residual {} a): f_y ≈ {}, f_z ≈ {} (f_z cut at y0 ≥ {} a; it diverges as the cut goes to 0)",
+            n(side), count(t.points, "point", "points"), n(min_distance), n(t.c1), n(t.c2),
+            n(t.rms_residual), n(t.f_y), n(t.f_z), n(t.y_min)
+        ),
+        None => println!(
+            "tail: not estimated (fewer than two complete points with b = √(y0² + z0²) ≥ {} a, or a degenerate fit)",
+            n(min_distance)
+        ),
+    }
 }

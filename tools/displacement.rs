@@ -1,7 +1,13 @@
 //! `vesipair-displacement LOG...`: net displacements Δy, Δz of recorded pair runs, the
 //! smallest gap and where it occurred, any initial attraction, Δy/R0 with R0 the xy
-//! cross-section radius; given several logs, the interaction curve Δy(y0) grouped by
-//! z0, Ca and ν with a fit of the empirical law's ξ.
+//! cross-section radius; given several logs, the interaction curve Δy(y0) per z0 and per
+//! set of the scene keys that change the physics, with a fit of the empirical law's ξ.
+//!
+//! Logs that differ in such a key (`time.dt`, `pair.x_end`, `solver.contact_range`, …;
+//! [`vesipair::config::passage_keys`]) are not points of one curve: each set of values
+//! gets its own curve and fit, and the keys that differ are shown as columns and in the
+//! curve's name, so that a convergence study (two dt, two x ranges) reads side by side
+//! instead of being fitted as one. A run given twice is refused: it would count twice.
 
 #[path = "common.rs"]
 mod common;
@@ -10,12 +16,23 @@ use anyhow::{bail, Result};
 use clap::Parser;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use vesipair::analysis::displacement::{displacement, empirical_law, fit_xi, Displacement, XiFit};
+use vesipair::cli::{count, number};
+use vesipair::config::{differing_keys, passage_keys, physics_keys};
 use vesipair::plot::{Chart, Series};
 
-/// Displacements and interaction curves from recorded runs (lengths in a).
+/// Δy, Δz and the smallest gap of recorded runs; the interaction curve and its ξ fit.
+///
+/// Lengths in a. Logs that differ in a scene key that changes the physics (time.dt,
+/// pair.x_end, solver.contact_range, …) get one interaction curve per set of values, the
+/// differing keys shown beside each run and in the curve's name.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(
+    name = "vesipair-displacement",
+    version,
+    after_help = "Example:\n  vesipair-displacement curve/*.mcap --csv curve.csv --json curve.json --plot curve.svg"
+)]
 struct Args {
     /// Run logs (MCAP) written by `vesipair run` (or its examples with --logs).
     #[arg(required = true)]
@@ -42,41 +59,84 @@ struct Row {
     r0: f64,
     complete: bool,
     d: Displacement,
+    /// The scene keys that change the physics, without the offsets
+    /// ([`passage_keys`]): runs of one curve share them all.
+    keys: BTreeMap<String, String>,
 }
 
-/// An interaction curve: a group of runs of equal z0/R0, Ca and ν, its points
+/// An interaction curve: a group of runs of equal z0/R0 and scene keys, its points
 /// (y0/R0, Δy/R0) by increasing y0/R0 and the fit of ξ to them.
 struct Curve {
     group: String,
+    /// The values of the keys in which the logs differ ([`Table::varying`]).
+    keys: BTreeMap<String, String>,
     points: Vec<(f64, f64)>,
     fit: Option<XiFit>,
 }
 
-fn main() -> Result<()> {
+/// The rows and the scene keys in which they differ.
+struct Table {
+    rows: Vec<Row>,
+    varying: Vec<String>,
+}
+
+impl Table {
+    /// The differing keys that the Ca and ν columns do not already show.
+    fn extra_columns(&self) -> impl Iterator<Item = &String> {
+        self.varying
+            .iter()
+            .filter(|k| !["flow.capillary", "vesicle1.reduced_volume"].contains(&k.as_str()))
+    }
+
+    /// Of row `r`, the values of the differing keys.
+    fn varying_of(&self, r: &Row) -> BTreeMap<String, String> {
+        self.varying
+            .iter()
+            .map(|k| (k.clone(), r.keys.get(k).cloned().unwrap_or_default()))
+            .collect()
+    }
+}
+
+fn main() -> ExitCode {
     common::quiet_broken_pipe();
     let args = Args::parse();
-    let rows = args
-        .logs
-        .iter()
-        .map(|path| read_row(path, args.gaps.allow_gaps))
-        .collect::<Result<Vec<Row>>>()?;
-    print_rows(&rows);
-    let curves = interaction_curves(&rows);
+    common::exit(run(&args))
+}
+
+fn run(args: &Args) -> Result<()> {
+    common::check_outputs(&[
+        ("--csv", args.csv.as_deref()),
+        ("--json", args.json.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
+    let mut rows = Vec::new();
+    let mut physics = Vec::new();
+    for path in &args.logs {
+        let (row, keys) = read_row(path, args.gaps.allow_gaps)?;
+        rows.push(row);
+        physics.push(keys);
+    }
+    common::refuse_repeats(&args.logs, &physics)?;
+    let varying = differing_keys(rows.iter().map(|r| &r.keys));
+    let table = Table { rows, varying };
+    print_rows(&table);
+    let curves = interaction_curves(&table);
     print_curves(&curves);
     if let Some(path) = &args.csv {
-        write_csv(path, &rows)?;
+        write_csv(path, &table)?;
     }
     if let Some(path) = &args.json {
-        write_json(path, &rows, &curves)?;
+        write_json(path, &table, &curves)?;
     }
     if let Some(path) = &args.plot {
-        common::write(path, &curve_chart(&rows, &curves).to_svg())?;
+        common::write(path, &curve_chart(&table.rows, &curves).to_svg())?;
     }
     Ok(())
 }
 
-/// The displacement of the run at `path`, warning if the run did not finish.
-fn read_row(path: &Path, allow_gaps: bool) -> Result<Row> {
+/// The displacement of the run at `path`, warning if the run did not finish, and the
+/// scene keys that change its physics ([`physics_keys`]: what identifies its run).
+fn read_row(path: &Path, allow_gaps: bool) -> Result<(Row, BTreeMap<String, String>)> {
     let run = common::open_run(path, allow_gaps)?;
     let samples = run.pair_samples()?;
     let Some(d) = displacement(&samples) else {
@@ -90,7 +150,7 @@ fn read_row(path: &Path, allow_gaps: bool) -> Result<Row> {
         );
     }
     let scene = run.scene();
-    Ok(Row {
+    let row = Row {
         log: path.display().to_string(),
         y0: d.initial[1],
         z0: d.initial[2],
@@ -99,12 +159,29 @@ fn read_row(path: &Path, allow_gaps: bool) -> Result<Row> {
         r0: run.info().r0,
         complete,
         d,
-    })
+        keys: passage_keys(scene),
+    };
+    Ok((row, physics_keys(scene)))
 }
 
-fn print_rows(rows: &[Row]) {
-    println!(
-        "{:<40} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>8} {:>8} {:>8} {:>10}",
+fn print_rows(table: &Table) {
+    if !table.varying.is_empty() {
+        println!(
+            "The logs differ in {}, scene keys that change the physics: one interaction curve per set of values.\n",
+            table.varying.join(", ")
+        );
+    }
+    let width = |key: &String| {
+        table
+            .rows
+            .iter()
+            .map(|r| r.keys.get(key).map_or(0, |v| v.chars().count()))
+            .fold(key.chars().count(), usize::max)
+    };
+    let extra: Vec<(&String, usize)> = table.extra_columns().map(|k| (k, width(k))).collect();
+    let lw = common::name_width(table.rows.iter().map(|r| r.log.as_str()));
+    let mut header = format!(
+        "{:<lw$} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>8} {:>8} {:>8} {:>10}",
         "log",
         "y0/R0",
         "z0/R0",
@@ -117,53 +194,95 @@ fn print_rows(rows: &[Row]) {
         "at x",
         "attraction"
     );
-    for r in rows {
-        println!(
-            "{:<40} {:>8.4} {:>8.4} {:>6} {:>6} {:>9.5} {:>9.2e} {:>8.5} {:>8.4} {:>8.3} {:>10.2e}{}",
-            r.log, r.y0 / r.r0, r.z0 / r.r0, r.capillary, r.nu, r.d.delta_y, r.d.delta_z,
-            r.d.delta_y / r.r0, r.d.min_gap, r.d.min_gap_x, r.d.initial_attraction,
-            if r.complete { "" } else { "  (unfinished)" }
+    for (k, w) in &extra {
+        header.push_str(&format!(" {k:>w$}"));
+    }
+    println!("{header}");
+    for r in &table.rows {
+        let mut line = format!(
+            "{:<lw$} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>8} {:>8} {:>8} {:>10}",
+            r.log,
+            common::offset_text(r.y0 / r.r0),
+            common::offset_text(r.z0 / r.r0),
+            number(r.capillary),
+            number(r.nu),
+            number(r.d.delta_y),
+            number(r.d.delta_z),
+            number(r.d.delta_y / r.r0),
+            number(r.d.min_gap),
+            number(r.d.min_gap_x),
+            number(r.d.initial_attraction),
         );
+        for (k, w) in &extra {
+            line.push_str(&format!(" {:>w$}", r.keys.get(*k).map_or("", |v| v)));
+        }
+        if !r.complete {
+            line.push_str("  (unfinished)");
+        }
+        println!("{line}");
     }
 }
 
-/// The runs grouped by equal z0/R0 (to 1e-3), Ca and ν, each group with its fit of ξ.
-fn interaction_curves(rows: &[Row]) -> Vec<Curve> {
-    let mut groups: BTreeMap<String, Vec<&Row>> = BTreeMap::new();
-    for r in rows {
+/// The runs grouped by equal z0/R0 (to 1e-3) and equal values of the differing keys,
+/// each group with its fit of ξ; named by z0/R0, Ca, ν and those values.
+fn interaction_curves(table: &Table) -> Vec<Curve> {
+    let mut groups: BTreeMap<(String, Vec<String>), Vec<&Row>> = BTreeMap::new();
+    for r in &table.rows {
         // rounded to 1e-3, and + 0.0 turns −0.000 (a round-off negative z0) into 0.000
         let z = (1e3 * r.z0 / r.r0).round() / 1e3 + 0.0;
-        let key = format!("z0/R0 = {z:.3}, Ca = {}, ν = {}", r.capillary, r.nu);
-        groups.entry(key).or_default().push(r);
+        let mut name = format!(
+            "z0/R0 = {}, Ca = {}, ν = {}",
+            number(z),
+            r.keys
+                .get("flow.capillary")
+                .map_or_else(|| number(r.capillary), Clone::clone),
+            r.keys
+                .get("vesicle1.reduced_volume")
+                .map_or_else(|| number(r.nu), Clone::clone),
+        );
+        for k in table.extra_columns() {
+            name.push_str(&format!(", {k} = {}", r.keys.get(k).map_or("", |v| v)));
+        }
+        let values = table.varying_of(r).into_values().collect();
+        groups.entry((name, values)).or_default().push(r);
     }
     groups
         .into_iter()
-        .map(|(group, mut members)| {
+        .map(|((group, _), mut members)| {
             members.sort_by(|a, b| (a.y0 / a.r0).total_cmp(&(b.y0 / b.r0)));
             let points: Vec<(f64, f64)> = members
                 .iter()
                 .map(|r| (r.y0 / r.r0, r.d.delta_y / r.r0))
                 .collect();
             let fit = fit_xi(&points);
-            Curve { group, points, fit }
+            let keys = table.varying_of(members[0]);
+            Curve {
+                group,
+                keys,
+                points,
+                fit,
+            }
         })
         .collect()
 }
 
 fn print_curves(curves: &[Curve]) {
     for c in curves {
+        let runs = count(c.points.len(), "run", "runs");
         match &c.fit {
             Some(f) => println!(
-                "\n{}: {} runs; empirical law fit ξ = {:.4} ± {:.4} (rms residual {:.4} in Δy/R0; the experiments' ξ = 0.92)",
-                c.group, c.points.len(), f.xi, f.standard_error, f.rms_residual
+                "\n{}: {runs}; empirical law fit ξ = {} ± {} (rms residual {} in Δy/R0; the experiments' ξ = 0.92)",
+                c.group, number(f.xi), number(f.standard_error), number(f.rms_residual)
             ),
-            None => println!("\n{}: {} run(s); too few for a ξ fit", c.group, c.points.len()),
+            None => println!("\n{}: {runs}; too few for a ξ fit", c.group),
         }
     }
 }
 
-fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
-    let header = [
+/// One line per run; the keys in which the logs differ follow as columns named by the
+/// key (none when all logs share their physics).
+fn write_csv(path: &Path, table: &Table) -> Result<()> {
+    let mut header = vec![
         "log",
         "y0",
         "z0",
@@ -180,10 +299,12 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
         "initial_attraction",
         "complete",
     ];
-    let table: Vec<Vec<String>> = rows
+    header.extend(table.varying.iter().map(String::as_str));
+    let lines: Vec<Vec<String>> = table
+        .rows
         .iter()
         .map(|r| {
-            vec![
+            let mut line = vec![
                 r.log.clone(),
                 format!("{:.9}", r.y0),
                 format!("{:.9}", r.z0),
@@ -199,14 +320,19 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
                 format!("{:.4}", r.d.min_gap_x),
                 format!("{:.3e}", r.d.initial_attraction),
                 r.complete.to_string(),
-            ]
+            ];
+            line.extend(table.varying_of(r).into_values());
+            line
         })
         .collect();
-    common::write_csv(path, &header, &table)
+    common::write_csv(path, &header, &lines)
 }
 
-fn write_json(path: &Path, rows: &[Row], curves: &[Curve]) -> Result<()> {
-    let runs: Vec<serde_json::Value> = rows
+/// The runs and the curves; each with `differing_keys`, its values of the scene keys in
+/// which the logs differ (empty when they share their physics).
+fn write_json(path: &Path, table: &Table, curves: &[Curve]) -> Result<()> {
+    let runs: Vec<serde_json::Value> = table
+        .rows
         .iter()
         .map(|r| {
             serde_json::json!({
@@ -214,7 +340,7 @@ fn write_json(path: &Path, rows: &[Row], curves: &[Curve]) -> Result<()> {
                 "reduced_volume": r.nu, "delta_y": r.d.delta_y, "delta_z": r.d.delta_z,
                 "delta_y_over_r0": r.d.delta_y / r.r0, "min_gap": r.d.min_gap,
                 "min_gap_x": r.d.min_gap_x, "initial_attraction": r.d.initial_attraction,
-                "complete": r.complete,
+                "complete": r.complete, "differing_keys": table.varying_of(r),
             })
         })
         .collect();
@@ -225,7 +351,7 @@ fn write_json(path: &Path, rows: &[Row], curves: &[Curve]) -> Result<()> {
             serde_json::json!({
                 "group": c.group, "points_y0_over_r0_delta_y_over_r0": c.points,
                 "xi": fit.map(|f| f.xi), "xi_standard_error": fit.map(|f| f.standard_error),
-                "rms_residual": fit.map(|f| f.rms_residual),
+                "rms_residual": fit.map(|f| f.rms_residual), "differing_keys": c.keys,
             })
         })
         .collect();
@@ -233,6 +359,41 @@ fn write_json(path: &Path, rows: &[Row], curves: &[Curve]) -> Result<()> {
         path,
         &serde_json::json!({"runs": runs, "interaction_curves": curves}),
     )
+}
+
+/// The legend names of `curves`: the parts of their names (`z0/R0 = 0`, `time.dt = 2e-4`,
+/// …) that are not the same for all, so that the legend fits; and the parts they share,
+/// for a note. One curve keeps its whole name.
+fn legend_names(curves: &[Curve]) -> (Vec<String>, Vec<String>) {
+    let parts: Vec<Vec<&str>> = curves
+        .iter()
+        .map(|c| c.group.split(", ").collect())
+        .collect();
+    let shared: Vec<&str> = match parts.first() {
+        Some(first) if parts.len() > 1 => first
+            .iter()
+            .copied()
+            .filter(|p| parts.iter().all(|q| q.contains(p)))
+            .collect(),
+        _ => Vec::new(),
+    };
+    let names = parts
+        .iter()
+        .zip(curves)
+        .map(|(own, c)| {
+            let differing: Vec<&str> = own
+                .iter()
+                .copied()
+                .filter(|p| !shared.contains(p))
+                .collect();
+            if differing.is_empty() {
+                c.group.clone()
+            } else {
+                differing.join(", ")
+            }
+        })
+        .collect();
+    (names, shared.iter().map(|p| p.to_string()).collect())
 }
 
 /// Δy/R0 against y0/R0 per group, with the fitted and the ξ = 0.92 law.
@@ -244,11 +405,12 @@ fn curve_chart(rows: &[Row], curves: &[Curve]) -> Chart {
             .map(|y| (y, empirical_law(y, xi)))
             .collect()
     };
+    let (names, shared) = legend_names(curves);
     let mut series = Vec::new();
-    for (k, c) in curves.iter().enumerate() {
+    for (k, (c, name)) in curves.iter().zip(names).enumerate() {
         let color = common::PALETTE[k % common::PALETTE.len()];
         series.push(Series {
-            label: c.group.clone(),
+            label: name,
             points: c.points.clone(),
             color: color.into(),
             markers: true,
@@ -256,7 +418,7 @@ fn curve_chart(rows: &[Row], curves: &[Curve]) -> Chart {
         });
         if let Some(f) = &c.fit {
             series.push(Series {
-                label: format!("law, fitted ξ = {:.3}", f.xi),
+                label: format!("law, fitted ξ = {}", number(f.xi)),
                 points: law(f.xi),
                 color: color.into(),
                 markers: false,
@@ -278,6 +440,12 @@ fn curve_chart(rows: &[Row], curves: &[Curve]) -> Chart {
         x_range: (0.0, y_max * 1.05),
         y_range: (0.0, 1.2),
         series,
-        notes: vec!["Δy/R0 = ((y0/R0)⁴ + ξ)^(1/4) − y0/R0".into()],
+        notes: [
+            shared.join(", "),
+            "Δy/R0 = ((y0/R0)⁴ + ξ)^(1/4) − y0/R0".into(),
+        ]
+        .into_iter()
+        .filter(|n| !n.is_empty())
+        .collect(),
     }
 }

@@ -5,31 +5,45 @@
 //! predicts against those recorded. Cross-check: the same constants from the force
 //! dipole of each vesicle's recorded membrane forces (bending and tension, recomputed
 //! from the recorded positions and tensions), `T = D/4π`.
+//!
+//! A joint fit is one law with one set of constants, so its logs must be runs of the same
+//! physics: logs that differ in any scene key that changes a trajectory other than the
+//! offsets ([`vesipair::config::passage_keys`]) are refused, naming each differing key
+//! with its values and logs, and so is a run given twice (it would be fitted twice).
 
 #[path = "common.rs"]
 mod common;
 
 use anyhow::{bail, Result};
 use clap::Parser;
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use vesipair::analysis::displacement::PairSample;
 use vesipair::analysis::farfield::{
     constants_from_dipole, fit, force_dipole, predicted_displacement, trajectory_y, FarFieldFit,
     Trajectory,
 };
-use vesipair::config::Scene;
+use vesipair::cli::{count, number};
+use vesipair::config::{differing_keys, passage_keys, physics_keys, OFFSET_KEYS};
 use vesipair::log::reader::Selection;
 use vesipair::log::runlog::RunLog;
 use vesipair::membrane::forces::membrane_forces;
 use vesipair::mesh::Vec3;
 use vesipair::plot::{Chart, Series};
 
-/// Far-field constants from recorded runs (lengths a, γ̇ = Ca).
+/// Far-field constants T_xx, T_xy, T_yy fitted to recorded trajectories, beside the force dipoles.
+///
+/// Lengths in a, γ̇ = Ca. The logs must be runs of the same physics that differ only in
+/// their offsets pair.y0, pair.z0; others are refused, naming the keys that differ.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(
+    name = "vesipair-farfield",
+    version,
+    after_help = "Example:\n  vesipair-farfield far_y3.mcap far_y4.mcap --min-distance 4 --json far.json --plot far.svg"
+)]
 struct Args {
-    /// Run logs (MCAP) of the same vesicles at the same Ca (different offsets).
+    /// Run logs (MCAP) of the same physics at different offsets pair.y0, pair.z0.
     #[arg(required = true)]
     logs: Vec<PathBuf>,
     /// Fit only samples with |R12| at least this (a): the law is asymptotic.
@@ -67,22 +81,31 @@ struct Run {
     path: Vec<(f64, f64)>,
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     common::quiet_broken_pipe();
     let args = Args::parse();
+    common::exit(run(&args))
+}
+
+fn run(args: &Args) -> Result<()> {
     if !(args.min_distance.is_finite() && args.min_distance >= 0.0) {
         bail!(
             "--min-distance = {} must be finite and ≥ 0 (a)",
             args.min_distance
         );
     }
-    let runs = read_runs(&args)?;
+    common::check_outputs(&[
+        ("--csv", args.csv.as_deref()),
+        ("--json", args.json.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
+    let runs = read_runs(args)?;
     let shear = runs[0].run.scene().flow.capillary;
     let trajectories: Vec<Trajectory> = runs.iter().map(|r| r.trajectory.clone()).collect();
     let f = fit(&trajectories, shear)?;
     print_fit(&f, runs.len(), shear, args.min_distance);
     let cross_check = if args.stresslet_states > 0 {
-        cross_check(&args, &runs[0].run, &f)?
+        cross_check(args, &runs[0].run, &f)?
     } else {
         Vec::new()
     };
@@ -105,43 +128,38 @@ fn far_enough(s: &PairSample, min_distance: f64) -> bool {
     (s.r12[0].powi(2) + s.r12[1].powi(2) + s.r12[2].powi(2)).sqrt() >= min_distance
 }
 
-/// The scene parameters a joint fit needs to be equal across logs: the flow, both
-/// vesicles and the time step (name and value).
-fn fit_parameters(scene: &Scene) -> Vec<(String, String)> {
-    let capillary = format!("{:?}", scene.flow.capillary);
-    let mut out = vec![("flow.capillary".to_string(), capillary)];
-    for i in 0..2 {
-        let v = scene.vesicle(i);
-        let of = |what: &str| format!("the {what} of vesicle {}", i + 1);
-        out.push((of("reduced volume"), format!("{:?}", v.reduced_volume)));
-        out.push((of("radius"), format!("{:?}", v.radius)));
-        out.push((of("mesh level"), v.mesh_level.to_string()));
-    }
-    out.push(("time.dt".to_string(), format!("{:?}", scene.time.dt)));
-    out
-}
-
-/// Every log of the fit, refused unless all ran the same vesicles and flow.
+/// Every log of the fit, refused if a run is given twice or the runs differ in a scene
+/// key that changes the physics other than the offsets.
 fn read_runs(args: &Args) -> Result<Vec<Run>> {
-    let mut runs: Vec<Run> = Vec::new();
-    for path in &args.logs {
-        let run = common::open_run(path, args.gaps.allow_gaps)?;
-        if let Some(first) = runs.first() {
-            let (p, q) = (
-                fit_parameters(first.run.scene()),
-                fit_parameters(run.scene()),
-            );
-            if let Some(((name, theirs), (_, ours))) = p.iter().zip(&q).find(|(a, b)| a != b) {
-                bail!(
-                    "{} has {name} = {ours} but {} has {theirs}: a joint fit needs the same vesicles and flow",
-                    path.display(),
-                    first.name,
-                );
-            }
-        }
-        runs.push(read_run(path, run, args.min_distance)?);
+    let opened = args
+        .logs
+        .iter()
+        .map(|path| common::open_run(path, args.gaps.allow_gaps))
+        .collect::<Result<Vec<RunLog>>>()?;
+    let physics: Vec<BTreeMap<String, String>> =
+        opened.iter().map(|r| physics_keys(r.scene())).collect();
+    common::refuse_repeats(&args.logs, &physics)?;
+    let keys: Vec<BTreeMap<String, String>> =
+        opened.iter().map(|r| passage_keys(r.scene())).collect();
+    let differing = differing_keys(&keys);
+    if !differing.is_empty() {
+        let named: Vec<(String, &BTreeMap<String, String>)> = args
+            .logs
+            .iter()
+            .map(|p| p.display().to_string())
+            .zip(&keys)
+            .collect();
+        bail!(
+            "the logs are not runs of the same physics, which one joint fit needs (they may differ only in {}); they differ in\n{}\nfit each set of logs separately",
+            OFFSET_KEYS.join(", "),
+            common::describe_differences(&named, &differing)
+        );
     }
-    Ok(runs)
+    args.logs
+        .iter()
+        .zip(opened)
+        .map(|(path, run)| read_run(path, run, args.min_distance))
+        .collect()
 }
 
 fn read_run(path: &Path, run: RunLog, min_distance: f64) -> Result<Run> {
@@ -173,22 +191,29 @@ fn read_run(path: &Path, run: RunLog, min_distance: f64) -> Result<Run> {
 
 fn print_fit(f: &FarFieldFit, logs: usize, shear: f64, min_distance: f64) {
     println!(
-        "far-field fit over {} log(s), {} samples with |R12| ≥ {} a, γ̇ = Ca = {shear}:",
-        logs, f.samples, min_distance
+        "far-field fit over {}, {} with |R12| ≥ {} a, γ̇ = Ca = {}:",
+        count(logs, "log", "logs"),
+        count(f.samples, "sample", "samples"),
+        number(min_distance),
+        number(shear)
     );
     for (name, k) in [("T_xx", 0), ("T_xy", 1), ("T_yy", 2)] {
-        println!("  {name} = {:+.6e} ± {:.2e}", f.t[k], f.standard_errors[k]);
+        println!(
+            "  {name} = {} ± {}",
+            number(f.t[k]),
+            number(f.standard_errors[k])
+        );
     }
-    println!("  rms residual of y {:.3e} a", f.rms_residual);
+    println!("  rms residual of y {} a", number(f.rms_residual));
 }
 
 /// Prints and returns (as JSON) the constants of the force dipoles of `run` against the
 /// fit `f`.
 fn cross_check(args: &Args, run: &RunLog, f: &FarFieldFit) -> Result<Vec<serde_json::Value>> {
     println!(
-        "\ncross-check: T = D/4π from the force dipole D of each vesicle's recorded membrane forces, mean over up to {} states with |R12| ≥ {} a (log {}):",
-        args.stresslet_states,
-        args.min_distance,
+        "\ncross-check: T = D/4π from the force dipole D of each vesicle's recorded membrane forces, mean over up to {} with |R12| ≥ {} a (log {}):",
+        count(args.stresslet_states, "state", "states"),
+        number(args.min_distance),
         args.logs[0].display()
     );
     let mut out = Vec::new();
@@ -197,9 +222,18 @@ fn cross_check(args: &Args, run: &RunLog, f: &FarFieldFit) -> Result<Vec<serde_j
             .into_iter()
             .enumerate()
     {
+        let n = |x: f64| number(x);
         println!(
-            "  vesicle {vesicle} ({states} states): T_xx {:+.4e}, T_xy {:+.4e}, T_yy {:+.4e}, T_zz {:+.4e}; fit − dipole: {:+.2e}, {:+.2e}, {:+.2e}",
-            t[0], t[1], t[2], t[3], f.t[0] - t[0], f.t[1] - t[1], f.t[2] - t[2]
+            "  vesicle {} ({}): T_xx {}, T_xy {}, T_yy {}, T_zz {}; fit − dipole: {}, {}, {}",
+            vesicle + 1,
+            count(states, "state", "states"),
+            n(t[0]),
+            n(t[1]),
+            n(t[2]),
+            n(t[3]),
+            n(f.t[0] - t[0]),
+            n(f.t[1] - t[1]),
+            n(f.t[2] - t[2])
         );
         out.push(serde_json::json!({
             "vesicle": vesicle, "states": states,
@@ -217,8 +251,9 @@ fn cross_check(args: &Args, run: &RunLog, f: &FarFieldFit) -> Result<Vec<serde_j
 /// Prints and returns (as JSON) per log the recorded and predicted Δy, Δz and the
 /// validity check.
 fn print_logs(runs: &[Run], f: &FarFieldFit, shear: f64) -> Vec<serde_json::Value> {
+    let lw = common::name_width(runs.iter().map(|r| r.name.as_str()));
     println!(
-        "\n{:<40} {:>8} {:>8} {:>11} {:>11} {:>10} {:>11} {:>9}",
+        "\n{:<lw$} {:>8} {:>8} {:>11} {:>11} {:>10} {:>11} {:>9}",
         "log", "y_i", "z_i", "Δy rec.", "Δy fit", "rel. diff", "Δz fit", "min gap"
     );
     let mut per_log = Vec::new();
@@ -227,15 +262,15 @@ fn print_logs(runs: &[Run], f: &FarFieldFit, shear: f64) -> Vec<serde_json::Valu
         let (py, pz) = predicted_displacement(tr.y_i, tr.z_i, f.t, shear);
         let valid = gap > 1.0;
         println!(
-            "{:<40} {:>8.4} {:>8.4} {:>11.5e} {:>11.5e} {:>10.2e} {:>11.3e} {:>9.4}{}",
+            "{:<lw$} {:>8} {:>8} {:>11} {:>11} {:>10} {:>11} {:>9}{}",
             name,
-            tr.y_i,
-            tr.z_i,
-            dy,
-            py,
-            (py - dy) / dy.abs().max(1e-300),
-            pz,
-            gap,
+            common::offset_text(tr.y_i),
+            common::offset_text(tr.z_i),
+            number(dy),
+            number(py),
+            number((py - dy) / dy.abs().max(1e-300)),
+            number(pz),
+            number(gap),
             if valid {
                 ""
             } else {
@@ -323,10 +358,12 @@ fn fit_chart(runs: &[Run], f: &FarFieldFit, shear: f64, min_distance: f64) -> Ch
         series,
         notes: vec![
             format!(
-                "T_xx {:+.3e}, T_xy {:+.3e}, T_yy {:+.3e}",
-                f.t[0], f.t[1], f.t[2]
+                "T_xx {}, T_xy {}, T_yy {}",
+                number(f.t[0]),
+                number(f.t[1]),
+                number(f.t[2])
             ),
-            format!("fitted where |R12| ≥ {min_distance} a"),
+            format!("fitted where |R12| ≥ {} a", number(min_distance)),
         ],
     }
 }
@@ -358,8 +395,10 @@ fn stresslet_constants(
             .collect();
         if frames.is_empty() {
             bail!(
-                "{}: no recorded state of vesicle {i} with |R12| ≥ {min_distance} a",
-                run.path().display()
+                "{}: no recorded state of vesicle {} with |R12| ≥ {} a",
+                run.path().display(),
+                i + 1,
+                number(min_distance)
             );
         }
         let stride = frames.len().div_ceil(states).max(1);
