@@ -328,9 +328,8 @@ const RESUME_KEYS: &[&str] = &[
     "record.flush_seconds",
 ];
 
-/// The recorded scene with the `--set` overrides of `resume`, refusing keys that would
-/// change the trajectory.
-fn resumed_scene(recorded: &str, set: &[String]) -> Result<Scene> {
+/// Refuses `resume --set` keys that would change the recorded trajectory.
+fn check_resume_keys(set: &[String]) -> Result<()> {
     for item in set {
         let key = item
             .split_once('=')
@@ -343,7 +342,7 @@ fn resumed_scene(recorded: &str, set: &[String]) -> Result<Scene> {
             );
         }
     }
-    Ok(Scene::from_toml_str(recorded, set)?)
+    Ok(())
 }
 
 pub(crate) fn cmd_resume(
@@ -352,6 +351,7 @@ pub(crate) fn cmd_resume(
     json: Option<&Path>,
     quiet: bool,
 ) -> Result<()> {
+    check_resume_keys(set)?;
     let log = Log::open(path)?;
     if let Some(w) = log.warning() {
         eprintln!("warning: {}: {w}", path.display());
@@ -377,8 +377,7 @@ pub(crate) fn cmd_resume(
     }
     check_optional_output("--json", json)?;
     let point = resume_point(&log)?;
-    let scene = resumed_scene(&point.info.scene_toml, set)
-        .with_context(|| format!("the scene recorded in {}", path.display()))?;
+    let scene = Scene::from_toml_str(&point.info.scene_toml, set)?;
     init_threads(scene.solver.threads)?;
     if !quiet {
         eprintln!(
