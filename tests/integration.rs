@@ -2,6 +2,7 @@
 mod common;
 mod decay;
 mod first_hour;
+mod foxglove_layout;
 mod layers;
 mod recording;
 mod runs;
