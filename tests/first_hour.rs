@@ -225,6 +225,9 @@ fn a_failed_run_says_why_and_resumes_once_its_limit_is_raised() {
         !ok && err.contains("failed run") && err.contains("time.max_steps"),
         "{err}"
     );
+    // a thread count does not lift a step limit
+    let (ok, _, err) = run(&["resume", path(&log), "-q", "--threads", "1"]);
+    assert!(!ok && err.contains("failed run"), "{err}");
     let (ok, _, err) = run(&["resume", path(&log), "-q", "--set", "pair.y0=1"]);
     println!("{}", err.trim());
     assert!(

@@ -287,9 +287,7 @@ fn run_command(command: &Command) -> Result<()> {
             quiet,
         } => {
             install_interrupt_handler()?;
-            let mut set = set.clone();
-            set.extend(threads.map(|t| format!("solver.threads={t}")));
-            cmd_resume(log, &set, json.as_deref(), *quiet)?
+            cmd_resume(log, set, *threads, json.as_deref(), *quiet)?
         }
         Command::Inspect { log, json } => cmd_inspect(log, json.as_deref())?,
         Command::Bench {

@@ -328,6 +328,12 @@ const RESUME_KEYS: &[&str] = &[
     "record.flush_seconds",
 ];
 
+/// Whether the `key=value` of `resume --set` can lift what stopped a failed run (a step
+/// limit or a guard), unlike the thread count or the flush interval.
+fn lifts_a_stop(item: &str) -> bool {
+    item.starts_with("time.max_steps") || item.starts_with("guard.")
+}
+
 /// Refuses `resume --set` keys that would change the recorded trajectory.
 fn check_resume_keys(set: &[String]) -> Result<()> {
     for item in set {
@@ -348,9 +354,13 @@ fn check_resume_keys(set: &[String]) -> Result<()> {
 pub(crate) fn cmd_resume(
     path: &Path,
     set: &[String],
+    threads: Option<usize>,
     json: Option<&Path>,
     quiet: bool,
 ) -> Result<()> {
+    let mut set = set.to_vec();
+    set.extend(threads.map(|t| format!("solver.threads={t}")));
+    let set = set.as_slice();
     check_resume_keys(set)?;
     let log = Log::open(path)?;
     if let Some(w) = log.warning() {
@@ -362,15 +372,14 @@ pub(crate) fn cmd_resume(
             path.display(),
             path.display()
         ),
-        Some(RunStatus::Failed) if set.is_empty() => {
+        Some(RunStatus::Failed) if !set.iter().any(|s| lifts_a_stop(s)) => {
             let reason = log
                 .metadata(SUMMARY_RECORD)
                 .and_then(|m| m.get(REASON_KEY))
                 .map_or("no reason recorded", String::as_str);
             bail!(
-                "{} is the log of a failed run ({reason}); resumed unchanged it would fail the same way: lift what stopped it with --set (allowed: {})",
-                path.display(),
-                RESUME_KEYS.join(", ")
+                "{} is the log of a failed run ({reason}); resumed unchanged it would fail the same way: lift what stopped it with --set time.max_steps=N or a guard.* key",
+                path.display()
             )
         }
         _ => {}
@@ -397,7 +406,7 @@ pub(crate) fn cmd_resume(
         log: path,
         json,
         quiet,
-        resume: resume_command(path, json, None, quiet),
+        resume: resume_command(path, json, threads, quiet),
     };
     execute(&scene, point.start, recorder, &outputs)
 }
