@@ -120,7 +120,8 @@ enum Command {
         log: PathBuf,
         /// Override a key of the recorded scene that does not change the trajectory
         /// (repeatable): time.max_steps, solver.threads, guard.*, record.flush_seconds.
-        /// A failed run is resumed only with one, to lift what stopped it.
+        /// A failed run is resumed only with time.max_steps or a guard.* key, to lift what
+        /// stopped it.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
         /// Worker threads (0: all cores); overrides solver.threads.
