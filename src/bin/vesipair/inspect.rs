@@ -6,7 +6,7 @@ use std::path::Path;
 use vesipair::cli::{check_optional_output, number};
 use vesipair::log::format::topics;
 use vesipair::log::proto::v1;
-use vesipair::log::reader::{Log, Selection};
+use vesipair::log::reader::{Log, LogLine, Selection};
 
 /// Values at a few recorded steps, for comparison with readers written elsewhere.
 pub(crate) fn inspect_samples(log: &Log) -> Result<serde_json::Value> {
@@ -119,7 +119,7 @@ pub(crate) fn cmd_inspect(path: &Path, json: Option<&Path>) -> Result<()> {
         );
     }
     if let Some(out) = json {
-        write_inspect_json(&log, &topics_found, path, out)?;
+        write_inspect_json(&log, &topics_found, &lines, path, out)?;
     }
     Ok(())
 }
@@ -149,6 +149,7 @@ fn typed_value(text: &str) -> serde_json::Value {
 pub(crate) fn write_inspect_json(
     log: &Log,
     topics_found: &[vesipair::log::reader::TopicSummary],
+    log_lines: &[LogLine],
     path: &Path,
     out: &Path,
 ) -> Result<()> {
@@ -173,8 +174,7 @@ pub(crate) fn write_inspect_json(
             (n.as_str(), typed)
         })
         .collect();
-    let lines: Vec<serde_json::Value> = log
-        .log_lines()?
+    let lines: Vec<serde_json::Value> = log_lines
         .iter()
         .map(|l| {
             serde_json::json!({
