@@ -12,7 +12,7 @@ use std::io::Write;
 use vesipair::config::Scene;
 use vesipair::log::writer::{summary_record, Recorder};
 use vesipair::mesh::Vec3;
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Series};
 use vesipair::protocol::cache;
 use vesipair::protocol::{check_no_overlap, place_pair, run_pair, PairStart, PairSummary};
 
@@ -169,35 +169,30 @@ fn write_outputs(
             "Interaction curve, Ca = {}, ν = {}, z0 = 0, x: −10a → +10a",
             base.flow.capillary, base.vesicle.reduced_volume
         ),
-        x_label: "y0 / R0".into(),
-        y_label: "Δy / R0".into(),
-        x_range: (0.0, xmax),
-        y_range: (0.0, ymax),
+        x: Axis::linear("y0 / R0", (0.0, xmax)),
+        y: Axis::linear("Δy / R0", (0.0, ymax)),
         series: vec![
-            Series {
-                label: format!("vesipair (level {level}, dt = {})", base.time.dt),
-                points: rows.iter().map(|(v, s)| (*v, s.delta_y / r0)).collect(),
-                color: "#1f77b4".into(),
-                markers: true,
-                dashed: false,
-            },
-            Series {
-                label: "empirical law, ξ = 0.92".into(),
-                points: (0..=100)
+            Series::new(
+                format!("vesipair (level {level}, dt = {})", base.time.dt),
+                "#1f77b4",
+                rows.iter().map(|(v, s)| (*v, s.delta_y / r0)).collect(),
+            )
+            .with_markers(),
+            Series::new(
+                "empirical law, ξ = 0.92",
+                "#d62728",
+                (0..=100)
                     .map(|k| k as f64 * xmax / 100.0)
                     .map(|y| (y, law(y, 0.92)))
                     .collect(),
-                color: "#d62728".into(),
-                markers: false,
-                dashed: true,
-            },
-            Series {
-                label: "paper: Δy/R0 < 0.1 beyond 2.5".into(),
-                points: vec![(2.5, 0.1), (xmax, 0.1)],
-                color: "#999".into(),
-                markers: false,
-                dashed: true,
-            },
+            )
+            .dashed(),
+            Series::new(
+                "paper: Δy/R0 < 0.1 beyond 2.5",
+                "#999",
+                vec![(2.5, 0.1), (xmax, 0.1)],
+            )
+            .dashed(),
         ],
         notes: std::iter::once("paper: Δy/R0 → about 1 as y0 → 0".to_string())
             .chain(

@@ -17,7 +17,7 @@
 //! (spread of Δy against y0 per level).
 use anyhow::{bail, Context, Result};
 use vesipair::config::Scene;
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Series};
 use vesipair::protocol::cache;
 use vesipair::protocol::{run_pair, PairSummary};
 use vesipair::sim::Silent;
@@ -124,13 +124,8 @@ fn main() -> Result<()> {
             );
             spreads.push((y0, 100.0 * spread));
         }
-        spread_series.push(Series {
-            label: format!("level {level}"),
-            points: spreads,
-            color: colors[k % colors.len()].into(),
-            markers: true,
-            dashed: false,
-        });
+        let color = colors[k % colors.len()];
+        spread_series.push(Series::new(format!("level {level}"), color, spreads).with_markers());
     }
     std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
     let ymax = spread_series
@@ -142,10 +137,11 @@ fn main() -> Result<()> {
         title: format!(
             "Δy sensitivity to the contact regularisation (Ca = 50, z0 = 0, x: −{half_length}a → {half_length}a)"
         ),
-        x_label: "y0 (a)".into(),
-        y_label: "spread of Δy over contact range 0.5–2 h (%)".into(),
-        x_range: (0.0, xmax * 1.05),
-        y_range: (0.0, (ymax * 1.1).max(0.1)),
+        x: Axis::linear("y0 (a)", (0.0, xmax * 1.05)),
+        y: Axis::linear(
+            "spread of Δy over contact range 0.5–2 h (%)",
+            (0.0, (ymax * 1.1).max(0.1)),
+        ),
         series: spread_series,
         notes: vec![
             "zero spread: the gap is resolved; Δy does not depend on the regularisation".into(),

@@ -34,7 +34,7 @@ use vesipair::config::Scene;
 use vesipair::membrane::forces::membrane_forces;
 use vesipair::mesh::geometry::Geometry;
 use vesipair::mesh::{icosphere, Mesh, Vec3};
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Scale, Series};
 use vesipair::protocol::cache;
 use vesipair::protocol::run_pair;
 use vesipair::sim::{Observer, ObserverError, State, StepReport};
@@ -161,7 +161,7 @@ fn spheres(csv: &mut String) -> Result<Vec<Series>> {
             point_rule.relative,
             point_rule.normal
         );
-        points[RULES.len()].push((g.log10(), point_rule.relative.max(1e-16).log10()));
+        points[RULES.len()].push((g, point_rule.relative.max(1e-16)));
         line += &format!(" point {:.1e}", point_rule.relative);
         for (k, &rule) in RULES.iter().enumerate() {
             let (u, seconds) = velocity(&meshes, &own, &forces, &options(rule.0, rule.1));
@@ -175,7 +175,7 @@ fn spheres(csv: &mut String) -> Result<Vec<Series>> {
                 c.normal,
                 1e3 * seconds
             );
-            points[k].push((g.log10(), c.relative.max(1e-16).log10()));
+            points[k].push((g, c.relative.max(1e-16)));
             line += &format!("  ({}, {}) {:.1e}", rule.0, rule.1, c.relative);
         }
         println!("{line}  [reference built in {:.0} ms]", 1e3 * ref_seconds);
@@ -186,25 +186,24 @@ fn spheres(csv: &mut String) -> Result<Vec<Series>> {
     let mut series: Vec<Series> = RULES
         .iter()
         .enumerate()
-        .map(|(k, r)| Series {
-            label: if k == 0 {
-                format!("ratio {}, depth {} (default)", r.0, r.1)
+        .map(|(k, r)| {
+            let default = if k == 0 { " (default)" } else { "" };
+            let label = format!("ratio {}, depth {}{default}", r.0, r.1);
+            let series = Series::new(label, colors[k], points[k].clone()).with_markers();
+            if r.1 != 5 {
+                series.dashed()
             } else {
-                format!("ratio {}, depth {}", r.0, r.1)
-            },
-            points: points[k].clone(),
-            color: colors[k].into(),
-            markers: true,
-            dashed: r.1 != 5,
+                series
+            }
         })
         .collect();
-    series.push(Series {
-        label: "point rule (no near-singular treatment)".into(),
-        points: points[RULES.len()].clone(),
-        color: colors[RULES.len()].into(),
-        markers: true,
-        dashed: true,
-    });
+    let label = "point rule (no near-singular treatment)";
+    let point_rule = points[RULES.len()].clone();
+    series.push(
+        Series::new(label, colors[RULES.len()], point_rule)
+            .with_markers()
+            .dashed(),
+    );
     Ok(series)
 }
 
@@ -397,18 +396,15 @@ fn main() -> Result<()> {
         closest_approach(y0, &mut csv)?;
     }
     std::fs::write(format!("{out}.csv"), &csv).with_context(|| format!("writing {out}.csv"))?;
-    let (lo, hi) = series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+    let errors = series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
     let chart = Chart {
         title: "Near-singular quadrature between level-3 spheres: error against gap".into(),
-        x_label: "log10 gap / mean edge".into(),
-        y_label: "log10 largest velocity error / largest velocity".into(),
-        x_range: (-3.2, 0.2),
-        y_range: (lo.floor(), hi.ceil()),
+        x: Axis::log("gap / mean edge", (10f64.powf(-3.2), 10f64.powf(0.2))),
+        y: Axis::framing(
+            "largest velocity error / largest velocity",
+            Scale::Log,
+            errors,
+        ),
         series,
         notes: vec![format!(
             "reference: ratio {}, depth {}; targets within 3 edges of the source sphere",

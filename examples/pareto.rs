@@ -3,7 +3,7 @@
 //! dt, mesh level, point-sum precision, bending scheme).
 //!
 //! ```text
-//! cargo run --release --example pareto -- [--out docs/results/pareto] [--only LABEL,LABEL...] [--keep]
+//! cargo run --release --example pareto -- [--out docs/results/pareto] [--only LABEL,LABEL...] [--keep] [--replot]
 //! ```
 //!
 //! The reference case is the default scene (ν = 0.95, Ca = 50, R12 from (−10, 0.5, 0) a
@@ -14,12 +14,13 @@
 //! from the Richardson extrapolation of Euler at dt = 1e-4 and 5e-5 is printed as a
 //! check. Level-3 errors are time-discretisation and precision errors only: the level-3
 //! to level-4 difference (about 2 % at this close passage, docs/solver-core.md) is not in
-//! them. Writes `OUT.csv` and `OUT.svg` (log10 |error| against log10 seconds, the default
+//! them. Writes `OUT.csv` and `OUT.svg` (|error| against seconds on log axes, the default
 //! choice marked). `--keep` takes the configurations not named by `--only` (the reference
-//! included) from the existing `OUT.csv` instead of dropping them.
+//! included) from the existing `OUT.csv` instead of dropping them; `--replot` runs nothing
+//! and redraws `OUT.svg` from the existing `OUT.csv`.
 use anyhow::{bail, Context, Result};
 use vesipair::config::Scene;
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Scale, Series};
 use vesipair::protocol::cache;
 use vesipair::protocol::run_pair;
 use vesipair::sim::Silent;
@@ -207,20 +208,51 @@ fn run(c: &Config) -> Result<Outcome> {
     })
 }
 
-/// One row of a CSV this example wrote.
+/// A CSV field, quoted when it holds a comma or a quote.
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+/// The fields of a CSV line, with quoted fields unquoted.
+fn csv_fields(line: &str) -> Vec<String> {
+    let (mut fields, mut field) = (Vec::new(), String::new());
+    let (mut quoted, mut chars) = (false, line.chars().peekable());
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                chars.next();
+                field.push('"');
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(std::mem::take(&mut field)),
+            c => field.push(c),
+        }
+    }
+    fields.push(field);
+    fields
+}
+
+/// One row of a CSV this example wrote. Files written before the group was quoted hold
+/// groups with bare commas: the fields beyond ten are folded back into the group.
 fn parse_row(line: &str) -> Result<Outcome> {
-    let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 10 {
+    let mut f = csv_fields(line);
+    if f.len() < 10 {
         bail!("expected 10 fields, found {}", f.len());
     }
+    let extra = f.len() - 10;
+    let group = f.drain(1..2 + extra).collect::<Vec<_>>().join(",");
     Ok(Outcome {
-        label: f[0].to_string(),
-        group: f[1].to_string(),
-        sets: f[2].to_string(),
-        steps: f[3].parse()?,
-        seconds: f[4].parse()?,
-        delta_y: f[6].parse()?,
-        iterations: f[8].parse()?,
+        label: f[0].clone(),
+        group,
+        sets: f[1].clone(),
+        steps: f[2].parse()?,
+        seconds: f[3].parse()?,
+        delta_y: f[5].parse()?,
+        iterations: f[7].parse()?,
     })
 }
 
@@ -228,6 +260,7 @@ fn main() -> Result<()> {
     let mut out = String::from("docs/results/pareto");
     let mut only: Option<Vec<String>> = None;
     let mut keep = false;
+    let mut replot = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -242,7 +275,8 @@ fn main() -> Result<()> {
                 )
             }
             "--keep" => keep = true,
-            other => bail!("unknown argument {other}; expected --out, --only or --keep"),
+            "--replot" => replot = true,
+            other => bail!("unknown argument {other}; expected --out, --only, --keep or --replot"),
         }
     }
     let default_scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &[])?;
@@ -254,13 +288,12 @@ fn main() -> Result<()> {
     let mut results = Vec::new();
     // --keep: the rows of an existing OUT.csv that this run does not redo (the reference
     // included), so that a few configurations can be added or rerun
-    let kept: Vec<Outcome> = if keep {
+    let kept: Vec<Outcome> = if keep || replot {
         let path = format!("{out}.csv");
-        let text =
-            std::fs::read_to_string(&path).with_context(|| format!("--keep: reading {path}"))?;
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
         text.lines()
             .skip(1)
-            .map(|line| parse_row(line).with_context(|| format!("--keep: {path}: {line}")))
+            .map(|line| parse_row(line).with_context(|| format!("{path}: {line}")))
             .collect::<Result<_>>()?
     } else {
         Vec::new()
@@ -270,7 +303,7 @@ fn main() -> Result<()> {
         None => true,
     };
     for c in CONFIGS {
-        if !selected(c.label) {
+        if replot || !selected(c.label) {
             if let Some(k) = kept.iter().find(|k| k.label == c.label) {
                 results.push(Outcome {
                     label: k.label.clone(),
@@ -307,7 +340,7 @@ fn main() -> Result<()> {
         csv += &format!(
             "{},{},{},{},{:.2},{:.3},{:.6},{:.4e},{:.3},{}\n",
             r.label,
-            r.group,
+            csv_field(&r.group),
             r.sets,
             r.steps,
             r.seconds,
@@ -318,10 +351,26 @@ fn main() -> Result<()> {
             is_default
         );
     }
-    std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
+    if !replot {
+        std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
+    }
+    let chart = pareto_chart(&results, reference, &default_label);
+    std::fs::write(format!("{out}.svg"), chart.to_svg())
+        .with_context(|| format!("writing {out}.svg"))?;
+    if replot {
+        println!("wrote {out}.svg from {out}.csv");
+    } else {
+        println!("wrote {out}.csv and {out}.svg");
+    }
+    Ok(())
+}
+
+/// Error in Δy against the pair stage's wall time, both on log axes: one dashed series per
+/// group of method choices, and the default choice in red.
+fn pareto_chart(results: &[Outcome], reference: f64, default_label: &str) -> Chart {
     let point = |r: &Outcome| {
         let e = ((r.delta_y - reference).abs() / reference).max(1e-6);
-        (r.seconds.log10(), e.log10())
+        (r.seconds, e)
     };
     let colors = [
         "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf", "#e377c2", "#7f7f7f",
@@ -335,53 +384,31 @@ fn main() -> Result<()> {
     let mut series: Vec<Series> = groups
         .iter()
         .enumerate()
-        .map(|(k, g)| Series {
-            label: g.to_string(),
-            points: results
-                .iter()
-                .filter(|r| r.group == *g)
-                .map(point)
-                .collect(),
-            color: colors[k % colors.len()].into(),
-            markers: true,
-            dashed: true,
+        .map(|(k, g)| {
+            let points = results.iter().filter(|r| r.group == *g).map(point);
+            Series::new(*g, colors[k % colors.len()], points.collect())
+                .with_markers()
+                .dashed()
         })
         .collect();
     if let Some(d) = results.iter().find(|r| r.label == default_label) {
-        series.push(Series {
-            label: format!("default ({default_label})"),
-            points: vec![point(d)],
-            color: "#d62728".into(),
-            markers: true,
-            dashed: false,
-        });
+        let label = format!("default ({default_label})");
+        series.push(Series::new(label, "#d62728", vec![point(d)]).with_markers());
     }
-    let pts: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.clone()).collect();
-    let (x0, x1) = pts
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.0), b.max(p.0))
-        });
-    let (y0, y1) = pts
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.1), b.max(p.1))
-        });
-    let chart = Chart {
+    let points: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.clone()).collect();
+    Chart {
         title: "Error in Δy against pair-stage wall time (reference case, 2 cores)".into(),
-        x_label: "log10 pair-stage wall time (s)".into(),
-        y_label: "log10 |Δy/Δy_ref − 1|".into(),
-        x_range: (x0 - 0.1, x1 + 0.1),
-        y_range: (y0 - 0.3, y1 + 0.3),
+        x: Axis::framing(
+            "pair-stage wall time (s)",
+            Scale::Log,
+            points.iter().map(|p| p.0),
+        ),
+        y: Axis::framing("|Δy/Δy_ref − 1|", Scale::Log, points.iter().map(|p| p.1)),
         series,
         notes: vec![
             format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
-            "errors below 1e-6 drawn at 1e-6".into(),
+            "errors below 10⁻⁶ drawn at 10⁻⁶".into(),
             "sbdf2: dt while apart, contact_dt within 3 mean edges".into(),
         ],
-    };
-    std::fs::write(format!("{out}.svg"), chart.to_svg())
-        .with_context(|| format!("writing {out}.svg"))?;
-    println!("wrote {out}.csv and {out}.svg");
-    Ok(())
+    }
 }

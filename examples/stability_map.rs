@@ -12,12 +12,13 @@
 //! oscillation, triangle angles, tension convergence) and *unstable* when the guard stops
 //! it. The bracket is found by doubling or halving from
 //! `1e-4 (h/h₃)³` and then bisected geometrically to 1 %. Writes `OUT.csv` and `OUT.svg`
-//! (log dt_max against log h, with the line `C h³` through the finest level).
+//! (dt_max against h on log axes, with the bisection's bracket as error bars and the line
+//! `C h³` through the finest level).
 use anyhow::{bail, Context, Result};
 use std::time::Instant;
 use vesipair::config::step_params;
 use vesipair::config::Scene;
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Scale, Series};
 use vesipair::protocol::initial_vesicle;
 use vesipair::sim::{Simulation, State};
 
@@ -175,6 +176,16 @@ fn main() -> Result<()> {
         );
     }
     std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
+    let chart = stability_chart(&rows, &integrators, steps)?;
+    std::fs::write(format!("{out}.svg"), chart.to_svg())
+        .with_context(|| format!("writing {out}.svg"))?;
+    println!("wrote {out}.csv and {out}.svg");
+    Ok(())
+}
+
+/// dt_max against h on log axes per integrator, with the bisection's bracket as error bars
+/// and the line C h³ through the first integrator's finest level.
+fn stability_chart(rows: &[Row], integrators: &[String], steps: u64) -> Result<Chart> {
     // the h³ line through the finest level of the first integrator
     let finest = rows
         .iter()
@@ -182,56 +193,42 @@ fn main() -> Result<()> {
         .min_by(|a, b| a.mean_edge.total_cmp(&b.mean_edge))
         .context("no levels")?;
     let c = finest.dt_max / finest.mean_edge.powi(3);
-    let lx: Vec<f64> = rows.iter().map(|r| r.mean_edge.log10()).collect();
-    let (xmin, xmax) = (
-        lx.iter().copied().fold(f64::INFINITY, f64::min) - 0.1,
-        lx.iter().copied().fold(f64::NEG_INFINITY, f64::max) + 0.1,
+    let x = Axis::framing(
+        "mean edge h (a)",
+        Scale::Log,
+        rows.iter().map(|r| r.mean_edge),
     );
-    let law: Vec<(f64, f64)> = [xmin, xmax]
+    let law: Vec<(f64, f64)> = [x.range.0, x.range.1]
         .iter()
-        .map(|&x| (x, (c * 10f64.powf(3.0 * x)).log10()))
+        .map(|&h| (h, c * h.powi(3)))
         .collect();
-    let ys = rows
+    let dt_values: Vec<f64> = rows
         .iter()
-        .map(|r| r.dt_max.log10())
-        .chain(law.iter().map(|p| p.1));
-    let (ymin, ymax) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-        (a.min(y), b.max(y))
-    });
+        .flat_map(|r| [r.dt_max, r.dt_unstable])
+        .chain(law.iter().map(|p| p.1))
+        .collect();
     let colors = ["#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"];
     let mut series: Vec<Series> = integrators
         .iter()
         .enumerate()
-        .map(|(k, name)| Series {
-            label: format!("{name}: bisection with the guard"),
-            points: rows
-                .iter()
-                .filter(|r| &r.integrator == name)
-                .map(|r| (r.mean_edge.log10(), r.dt_max.log10()))
-                .collect(),
-            color: colors[k % colors.len()].into(),
-            markers: true,
-            dashed: false,
+        .map(|(k, name)| {
+            let of_integrator = || rows.iter().filter(|r| &r.integrator == name);
+            let points = of_integrator().map(|r| (r.mean_edge, r.dt_max)).collect();
+            // the bisection's bracket: stable at dt_max, stopped by the guard at dt_unstable
+            let bracket = of_integrator().map(|r| (r.dt_max, r.dt_unstable)).collect();
+            let label = format!("{name}: bisection with the guard (bar: its bracket)");
+            Series::new(label, colors[k % colors.len()], points)
+                .with_markers()
+                .with_y_bounds(bracket)
         })
         .collect();
-    series.push(Series {
-        label: format!("C h³, C = {c:.3e} ({}, finest level)", rows[0].integrator),
-        points: law,
-        color: "#d62728".into(),
-        markers: false,
-        dashed: true,
-    });
-    let chart = Chart {
+    let label = format!("C h³, C = {c:.3e} ({}, finest level)", rows[0].integrator);
+    series.push(Series::new(label, "#d62728", law).dashed());
+    Ok(Chart {
         title: "Largest stable dt, one vesicle (ν = 0.95, Ca = 50)".into(),
-        x_label: "log10 mean edge h (a)".into(),
-        y_label: "log10 dt_max (η a³/κ)".into(),
-        x_range: (xmin, xmax),
-        y_range: (ymin - 0.2, ymax + 0.2),
+        x,
+        y: Axis::framing("dt_max (η a³/κ)", Scale::Log, dt_values),
         series,
         notes: vec![format!("{steps} steps per trial; bracket bisected to 1 %")],
-    };
-    std::fs::write(format!("{out}.svg"), chart.to_svg())
-        .with_context(|| format!("writing {out}.svg"))?;
-    println!("wrote {out}.csv and {out}.svg");
-    Ok(())
+    })
 }

@@ -16,7 +16,7 @@ use vesipair::analysis::area::{advected_face_area_changes, face_area_stats, Face
 use vesipair::cli::{count, number};
 use vesipair::log::reader::Selection;
 use vesipair::log::runlog::{RecordedMesh, RecordedState, RunLog};
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Scale, Series};
 
 /// The paper's appendix diagnostics of a run log: face-area change per step, area and
 /// volume drift.
@@ -354,19 +354,19 @@ fn write_plots(
     )
 }
 
-fn lg(x: f64) -> f64 {
-    x.max(1e-16).log10()
-}
-
 /// A line without markers.
 fn line(label: &str, color: &str, points: Vec<(f64, f64)>, dashed: bool) -> Series {
-    Series {
-        label: label.into(),
-        points,
-        color: color.into(),
-        markers: false,
-        dashed,
+    let series = Series::new(label, color, points);
+    if dashed {
+        series.dashed()
+    } else {
+        series
     }
+}
+
+/// The time axis of both charts.
+fn time_axis(rows: &[&Row]) -> Axis {
+    Axis::framing("t (η a³/κ)", Scale::Linear, rows.iter().map(|r| r.time))
 }
 
 fn faces_chart(log: &Path, rows: &[&Row]) -> Chart {
@@ -380,26 +380,18 @@ fn faces_chart(log: &Path, rows: &[&Row]) -> Chart {
     };
     Chart {
         title: "Local area change of a face advected by the full velocity over one step".into(),
-        x_label: "t (η a³/κ)".into(),
-        y_label: "log10 of the value".into(),
-        x_range: common::padded_range(rows.iter().map(|r| r.time)),
-        y_range: (-8.0, 0.5),
+        x: time_axis(rows),
+        y: Axis::log("relative area change, share of faces", (1e-8, 3.0)),
         series: vec![
-            series("max over faces", "#000000", &|r| lg(r.faces.max)),
-            series("share of faces > 1e-2", "#d62728", &|r| {
-                lg(r.faces.shares[3])
-            }),
-            series("share in (1e-3, 1e-2]", "#ff7f0e", &|r| {
-                lg(r.faces.shares[2])
-            }),
-            series("share in (1e-4, 1e-3]", "#2ca02c", &|r| {
-                lg(r.faces.shares[1])
-            }),
-            series("share in [0, 1e-4]", "#1f77b4", &|r| lg(r.faces.shares[0])),
+            series("max over faces", "#000000", &|r| r.faces.max),
+            series("share of faces > 1e-2", "#d62728", &|r| r.faces.shares[3]),
+            series("share in (1e-3, 1e-2]", "#ff7f0e", &|r| r.faces.shares[2]),
+            series("share in (1e-4, 1e-3]", "#2ca02c", &|r| r.faces.shares[1]),
+            series("share in [0, 1e-4]", "#1f77b4", &|r| r.faces.shares[0]),
         ],
         notes: vec![
             format!("{}", log.display()),
-            "share 0 drawn at -16 (off scale)".into(),
+            "a share of 0 has no place on the log axis: the line breaks there".into(),
         ],
     }
 }
@@ -408,14 +400,14 @@ fn global_chart(log: &Path, rows: &[&Row], steps: &BTreeMap<u64, StepRecord>) ->
     let drift = |label: &str, color: &str, i: usize, k: usize, dashed: bool| {
         let points = rows
             .iter()
-            .map(|r| (r.time, lg(r.drift[i][k].abs())))
+            .map(|r| (r.time, r.drift[i][k].abs().max(1e-16)))
             .collect();
         line(label, color, points, dashed)
     };
     let before = |label: &str, color: &str, f: fn(&StepRecord) -> f64| {
         let points = rows
             .iter()
-            .filter_map(|r| steps.get(&r.step).map(|s| (r.time, lg(f(s)))))
+            .filter_map(|r| steps.get(&r.step).map(|s| (r.time, f(s).max(1e-16))))
             .collect();
         line(label, color, points, false)
     };
@@ -423,10 +415,8 @@ fn global_chart(log: &Path, rows: &[&Row], steps: &BTreeMap<u64, StepRecord>) ->
         title:
             "Global area and volume drift: per step before, and of the states after, the projection"
                 .into(),
-        x_label: "t (η a³/κ)".into(),
-        y_label: "log10 |relative drift|".into(),
-        x_range: common::padded_range(rows.iter().map(|r| r.time)),
-        y_range: (-16.0, -3.0),
+        x: time_axis(rows),
+        y: Axis::log("|relative drift|", (1e-16, 1e-3)),
         series: vec![
             before("area, one step, before projection", "#9467bd", |s| {
                 s.drift.0
@@ -440,6 +430,9 @@ fn global_chart(log: &Path, rows: &[&Row], steps: &BTreeMap<u64, StepRecord>) ->
             drift("area, vesicle 2", "#1f77b4", 1, 0, true),
             drift("volume, vesicle 2", "#d62728", 1, 1, true),
         ],
-        notes: vec![format!("{}", log.display())],
+        notes: vec![
+            format!("{}", log.display()),
+            "drifts below 10⁻¹⁶ (round-off) drawn at 10⁻¹⁶".into(),
+        ],
     }
 }

@@ -170,20 +170,6 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
     write(path, &(serde_json::to_string_pretty(value)? + "\n"))
 }
 
-/// `(min, max)` of `values` padded by 5 % (a unit range if empty or flat).
-pub fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
-    (lo - pad, hi + pad)
-}
-
 /// At most about `max` of `points`, evenly spread, first and last kept: chart series stay
 /// small files whatever the run length.
 pub fn thin<T: Clone>(points: &[T], max: usize) -> Vec<T> {

@@ -23,7 +23,7 @@ use vesipair::analysis::diffusion::{
 use vesipair::analysis::displacement::displacement;
 use vesipair::cli::{count, number};
 use vesipair::log::format::RunStatus;
-use vesipair::plot::ValueMap;
+use vesipair::plot::{Axis, ValueMap};
 use vesipair::sweep::{Manifest, Region};
 
 /// Self-diffusion coefficients f_y, f_z of a sweep per region and in total, with the tail.
@@ -408,10 +408,8 @@ fn write_plots(path: &Path, groups: &[Group], coverage: &Coverage, side: f64) ->
                 number(g.total.f_y),
                 number(g.total.f_z)
             )],
-            x_label: "y0 (a)".into(),
-            y_label: "z0 (a)".into(),
-            x_range: (-0.2, side + 0.2),
-            y_range: (-0.2, side + 0.2),
+            x: Axis::linear("y0 (a)", (-0.2, side + 0.2)),
+            y: Axis::linear("z0 (a)", (-0.2, side + 0.2)),
             points: g
                 .rows
                 .iter()

@@ -20,7 +20,7 @@ use std::process::ExitCode;
 use vesipair::analysis::displacement::{displacement, empirical_law, fit_xi, Displacement, XiFit};
 use vesipair::cli::{count, number};
 use vesipair::config::{differing_keys, passage_keys, physics_keys};
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Series};
 
 /// Δy, Δz and the smallest gap of recorded runs; the interaction curve and its ξ fit.
 ///
@@ -409,36 +409,22 @@ fn curve_chart(rows: &[Row], curves: &[Curve]) -> Chart {
     let mut series = Vec::new();
     for (k, (c, name)) in curves.iter().zip(names).enumerate() {
         let color = common::PALETTE[k % common::PALETTE.len()];
-        series.push(Series {
-            label: name,
-            points: c.points.clone(),
-            color: color.into(),
-            markers: true,
-            dashed: false,
-        });
+        series.push(Series::new(name, color, c.points.clone()).with_markers());
         if let Some(f) = &c.fit {
-            series.push(Series {
-                label: format!("law, fitted ξ = {}", number(f.xi)),
-                points: law(f.xi),
-                color: color.into(),
-                markers: false,
-                dashed: true,
-            });
+            let label = format!(
+                "law, fitted ξ = {} ± {}",
+                number(f.xi),
+                number(f.standard_error)
+            );
+            series.push(Series::new(label, color, law(f.xi)).dashed());
         }
     }
-    series.push(Series {
-        label: "law, ξ = 0.92 (experiments)".into(),
-        points: law(0.92),
-        color: "#000000".into(),
-        markers: false,
-        dashed: true,
-    });
+    let experiments = Series::new("law, ξ = 0.92 (experiments)", "#000000", law(0.92));
+    series.push(experiments.dashed());
     Chart {
         title: "Net transverse displacement against initial offset".into(),
-        x_label: "y0 / R0".into(),
-        y_label: "Δy / R0".into(),
-        x_range: (0.0, y_max * 1.05),
-        y_range: (0.0, 1.2),
+        x: Axis::linear("y0 / R0", (0.0, y_max * 1.05)),
+        y: Axis::linear("Δy / R0", (0.0, 1.2)),
         series,
         notes: [
             shared.join(", "),

@@ -30,7 +30,7 @@ use vesipair::log::reader::Selection;
 use vesipair::log::runlog::RunLog;
 use vesipair::membrane::forces::membrane_forces;
 use vesipair::mesh::Vec3;
-use vesipair::plot::{Chart, Series};
+use vesipair::plot::{Axis, Chart, Scale, Series};
 
 /// Far-field constants T_xx, T_xy, T_yy fitted to recorded trajectories, beside the force dipoles.
 ///
@@ -324,6 +324,12 @@ fn write_json(
     )
 }
 
+/// A linear axis framing one coordinate of every recorded path.
+fn path_axis(label: &str, runs: &[Run], coordinate: fn(&(f64, f64)) -> f64) -> Axis {
+    let values = runs.iter().flat_map(|r| r.path.iter().map(coordinate));
+    Axis::framing(label, Scale::Linear, values)
+}
+
 /// Recorded against fitted y(x), per log.
 fn fit_chart(runs: &[Run], f: &FarFieldFit, shear: f64, min_distance: f64) -> Chart {
     let mut series = Vec::new();
@@ -331,30 +337,17 @@ fn fit_chart(runs: &[Run], f: &FarFieldFit, shear: f64, min_distance: f64) -> Ch
         let color = common::PALETTE[k % common::PALETTE.len()];
         let tr = &r.trajectory;
         let all = common::thin(&r.path, 400);
-        series.push(Series {
-            label: format!("recorded {}", r.name),
-            points: all.clone(),
-            color: color.into(),
-            markers: false,
-            dashed: false,
-        });
-        series.push(Series {
-            label: "fit".into(),
-            points: all
-                .iter()
-                .map(|&(x, _)| (x, trajectory_y(x, tr.y_i, tr.z_i, f.t, shear) + offset))
-                .collect(),
-            color: color.into(),
-            markers: false,
-            dashed: true,
-        });
+        let fit = all
+            .iter()
+            .map(|&(x, _)| (x, trajectory_y(x, tr.y_i, tr.z_i, f.t, shear) + offset))
+            .collect();
+        series.push(Series::new(format!("recorded {}", r.name), color, all));
+        series.push(Series::new("fit", color, fit).dashed());
     }
     Chart {
         title: "R12: recorded and far-field fit".into(),
-        x_label: "x (a)".into(),
-        y_label: "y (a)".into(),
-        x_range: common::padded_range(runs.iter().flat_map(|r| r.path.iter().map(|p| p.0))),
-        y_range: common::padded_range(runs.iter().flat_map(|r| r.path.iter().map(|p| p.1))),
+        x: path_axis("x (a)", runs, |p| p.0),
+        y: path_axis("y (a)", runs, |p| p.1),
         series,
         notes: vec![
             format!(
