@@ -216,7 +216,7 @@ fn stability_chart(rows: &[Row], integrators: &[String], steps: u64) -> Result<C
             let points = of_integrator().map(|r| (r.mean_edge, r.dt_max)).collect();
             // the bisection's bracket: stable at dt_max, stopped by the guard at dt_unstable
             let bracket = of_integrator().map(|r| (r.dt_max, r.dt_unstable)).collect();
-            let label = format!("{name}: bisection with the guard (bar: its bracket)");
+            let label = format!("{name}: bisection with the guard");
             Series::new(label, colors[k % colors.len()], points)
                 .with_markers()
                 .with_y_bounds(bracket)
@@ -229,6 +229,8 @@ fn stability_chart(rows: &[Row], integrators: &[String], steps: u64) -> Result<C
         x,
         y: Axis::framing("dt_max (η a³/κ)", Scale::Log, dt_values),
         series,
-        notes: vec![format!("{steps} steps per trial; bracket bisected to 1 %")],
+        notes: vec![format!(
+            "{steps} steps per trial; error bars: the bisection's bracket (stable at dt_max, stopped at dt_unstable), bisected to 1 %, within the markers"
+        )],
     })
 }

@@ -94,7 +94,7 @@ impl Axis {
 
     /// The grid lines: round steps on a linear axis; on a log axis the decades (10ᵏ, with
     /// minor lines at 2–9 × 10ᵏ) when the range spans three or more, else 1, 2, 5 × 10ᵏ
-    /// (every m × 10ᵏ under 0.6 decade).
+    /// (every m × 10ᵏ where those would be fewer than three), all labels in one style.
     pub fn ticks(&self) -> Vec<Tick> {
         match self.scale {
             Scale::Linear => {
@@ -207,22 +207,35 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<Tick> {
         }
         return ticks;
     }
-    let labelled: &[u32] = if hi - lo > 0.6 {
-        &[1, 2, 5]
-    } else {
-        &[1, 2, 3, 4, 5, 6, 7, 8, 9]
+    let values = |ms: &[u32]| -> Vec<f64> {
+        ((lo.floor() as i32)..=(hi.ceil() as i32))
+            .flat_map(|k| ms.iter().map(move |&m| m as f64 * 10f64.powi(k)))
+            .filter(|&v| inside(v))
+            .collect()
     };
-    for k in (lo.floor() as i32)..=(hi.ceil() as i32) {
-        for m in 1..=9u32 {
-            let v = m as f64 * 10f64.powi(k);
-            if inside(v) {
-                ticks.push(Tick {
-                    value: v,
-                    label: labelled.contains(&m).then(|| significant(v)),
-                });
-            }
-        }
+    // 1, 2, 5 × 10ᵏ, or every m × 10ᵏ where those give fewer than three labels
+    let mut labelled: &[u32] = &[1, 2, 5];
+    if values(labelled).len() < 3 {
+        labelled = &[1, 2, 3, 4, 5, 6, 7, 8, 9];
     }
+    // one style for all labels: plain where every one is, else m×10ᵏ throughout
+    let plain = values(labelled)
+        .iter()
+        .all(|v| (1e-3..1e5).contains(&v.abs()));
+    let label = |v: f64| {
+        if plain {
+            significant(v)
+        } else {
+            scientific(v)
+        }
+    };
+    ticks.extend(values(&[1, 2, 3, 4, 5, 6, 7, 8, 9]).into_iter().map(|v| {
+        let m = (v / 10f64.powf(v.log10().floor())).round() as u32;
+        Tick {
+            value: v,
+            label: labelled.contains(&m).then(|| label(v)),
+        }
+    }));
     ticks
 }
 
@@ -273,6 +286,12 @@ pub fn significant(value: f64) -> String {
         };
         return s;
     }
+    scientific(value)
+}
+
+/// `value` as `m×10ᵏ` with up to three significant figures (`10ᵏ` when `m` is 1).
+fn scientific(value: f64) -> String {
+    let k = value.abs().log10().floor() as i32;
     let mantissa = value / 10f64.powi(k);
     let m = format!("{mantissa:.2}");
     let m = m.trim_end_matches('0').trim_end_matches('.');
@@ -335,6 +354,25 @@ mod tests {
         assert_eq!(
             labels(&Axis::log("t", (3e-3, 0.4))),
             ["0.005", "0.01", "0.02", "0.05", "0.1", "0.2"]
+        );
+        // one style throughout, and every m × 10ᵏ over a short range
+        assert_eq!(
+            labels(&Axis::log("dt", (4e-5, 3e-2))),
+            [
+                "5×10⁻⁵",
+                "10⁻⁴",
+                "2×10⁻⁴",
+                "5×10⁻⁴",
+                "10⁻³",
+                "2×10⁻³",
+                "5×10⁻³",
+                "10⁻²",
+                "2×10⁻²"
+            ]
+        );
+        assert_eq!(
+            labels(&Axis::log("h", (0.06, 0.4))),
+            ["0.06", "0.07", "0.08", "0.09", "0.1", "0.2", "0.3", "0.4"]
         );
     }
 
