@@ -7,13 +7,14 @@
 //!
 //! Units: length `a` (volume-equivalent radius), viscosity `η`, bending rigidity `κ`,
 //! time `η a³/κ`; the capillary number `Ca = η γ̇ a³/κ` is the shear rate. The imposed
-//! flow is `v∞ = Ca · y e_x` (flow x, gradient y, vorticity z).
+//! flow is `v∞ = Ca · y e_x` (flow x, gradient y, vorticity z), or with a no-slip wall
+//! its wall-bounded shear or channel profile ([`flow`]).
 //!
 //! Layers, lowest first; each imports only the layers below it (docs/ARCHITECTURE.md,
 //! checked by `tests/layers.rs`):
-//! [`mesh`], [`krylov`], [`flow`], [`lattice`], [`plot`] → [`stokes`] → [`membrane`] →
-//! [`sim`], [`analysis`] → [`config`] → [`protocol`] → [`log`] → [`sweep`] → [`cli`] (what the
-//! command-line programs share).
+//! [`mesh`], [`krylov`], [`lattice`], [`plot`], [`wall`] → [`flow`], [`stokes`] →
+//! [`membrane`] → [`sim`], [`analysis`] → [`config`] → [`protocol`] → [`log`] → [`sweep`] →
+//! [`cli`] (what the command-line programs share).
 // Index loops over the three corners of a triangle read better than iterator chains.
 #![allow(clippy::needless_range_loop)]
 
@@ -31,3 +32,4 @@ pub mod protocol;
 pub mod sim;
 pub mod stokes;
 pub mod sweep;
+pub mod wall;

@@ -1,6 +1,7 @@
 //! Bending relaxation of a near-sphere under local inextensibility (physics.md §5):
 //! r = 1 + ε Y_l decays at ω_l = (l−1)l(l+1)(l+2)[l(l+1) + σ̄] / ((2l+1)(2l²+2l−1)).
 //! This pins the signs of the bending and tension forces together.
+use vesipair::flow::ImposedFlow;
 use vesipair::membrane::bending::BendingScheme;
 use vesipair::membrane::tension::TensionOptions;
 use vesipair::membrane::Vesicle;
@@ -20,7 +21,7 @@ fn zonal(l: usize, z: f64) -> f64 {
 /// inextensibility: imposed mean tension, f64 sums, mesh smoothing, no contact, Euler.
 pub fn params(capillary: f64, dt: f64, bending: BendingScheme) -> StepParams {
     StepParams {
-        capillary,
+        flow: ImposedFlow::Shear { capillary },
         dt,
         bending,
         quadrature: QuadratureOptions::default(),

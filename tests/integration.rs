@@ -10,3 +10,4 @@ mod stability;
 mod stokes_sphere;
 mod sweep;
 mod tools_cli;
+mod wall;

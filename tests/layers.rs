@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// The layers, lowest first; a module may use the modules of every lower layer.
 const LAYERS: &[&[&str]] = &[
-    &["mesh", "krylov", "lattice", "plot"],
+    &["mesh", "krylov", "lattice", "plot", "wall"],
     &["flow", "stokes"],
     &["membrane"],
     &["sim", "analysis"],

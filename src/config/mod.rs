@@ -136,25 +136,6 @@ fn table_label(key: &str) -> String {
     }
 }
 
-/// Imposed flow.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Flow {
-    /// Capillary number `Ca = η γ̇ a³/κ` (= shear rate in solver units), ≥ 0.
-    pub capillary: f64,
-    /// Viscosity ratio λ (inner/outer); only 1 is supported.
-    pub viscosity_ratio: f64,
-}
-
-impl Default for Flow {
-    fn default() -> Self {
-        Flow {
-            capillary: 50.0,
-            viscosity_ratio: 1.0,
-        }
-    }
-}
-
 /// Parameters of one vesicle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -557,6 +538,9 @@ impl Default for Record {
 #[serde(deny_unknown_fields, default)]
 pub struct Scene {
     pub flow: Flow,
+    /// A no-slip plane wall normal to y; none in free space.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall: Option<WallParams>,
     /// Defaults for both vesicles.
     pub vesicle: VesicleParams,
     /// Overrides for vesicle 1 (index 0).
@@ -663,12 +647,14 @@ impl Scene {
     }
 }
 
+mod flow;
+pub use flow::{Flow, FlowProfile, WallParams};
 mod overrides;
 use overrides::{apply_override, check_keys, schema};
 mod params;
 pub use params::{
-    relax_settings, step_params, PRECONDITIONER_ITERATIONS, QUADRATURE_DRIFT, RELAX_KEY_VERSION,
-    VOLUME_CORRECTION,
+    imposed_flow, relax_settings, step_params, PRECONDITIONER_ITERATIONS, QUADRATURE_DRIFT,
+    RELAX_KEY_VERSION, VOLUME_CORRECTION,
 };
 mod validate;
 pub use validate::{estimated_pair_steps, MAX_THREADS};

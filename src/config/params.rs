@@ -4,13 +4,16 @@
 //! serialised inputs of the single-vesicle relaxation, so that any new input changes it.
 
 use super::{
-    BendingSchemeName, CouplingPointsName, IntegratorName, KernelPrecisionName, Scene, Solver, Time,
+    BendingSchemeName, CouplingPointsName, FlowProfile, IntegratorName, KernelPrecisionName, Scene,
+    Solver, Time,
 };
+use crate::flow::ImposedFlow;
 use crate::membrane::bending::BendingScheme;
 use crate::membrane::tension::TensionOptions;
 use crate::sim::relax::RelaxSettings;
 use crate::sim::{Guard, ImplicitOptions, Integrator, StepParams};
 use crate::stokes::{CouplingPoints, QuadratureOptions, SumPrecision};
+use crate::wall::Wall;
 use serde::Serialize;
 
 /// Every step projects each membrane back onto its reference area and volume.
@@ -25,11 +28,30 @@ pub const QUADRATURE_DRIFT: f64 = 0.02;
 /// its inputs do not show (v4: the key hashes the serialised inputs).
 pub const RELAX_KEY_VERSION: u32 = 4;
 
+/// The imposed flow of a scene: free shear, or with `[wall]` the wall's shear or channel
+/// profile, the fluid on the side of the vesicles (validation puts both on one side).
+pub fn imposed_flow(scene: &Scene) -> ImposedFlow {
+    let capillary = scene.flow.capillary;
+    let Some(w) = &scene.wall else {
+        return ImposedFlow::Shear { capillary };
+    };
+    // vesicle 1 starts at y = −pair.y0/2
+    let wall = Wall::new(w.position, -0.5 * scene.pair.y0 > w.position);
+    match scene.flow.profile {
+        FlowProfile::Shear => ImposedFlow::WallShear { capillary, wall },
+        FlowProfile::Quadratic => ImposedFlow::Channel {
+            capillary,
+            wall,
+            width: scene.flow.channel_width,
+        },
+    }
+}
+
 /// Time-step parameters from a scene.
 pub fn step_params(scene: &Scene) -> StepParams {
     let s = &scene.solver;
     StepParams {
-        capillary: scene.flow.capillary,
+        flow: imposed_flow(scene),
         dt: scene.time.dt,
         bending: match s.bending_scheme {
             BendingSchemeName::Cotangent => BendingScheme::Cotangent,
@@ -108,7 +130,7 @@ pub fn relax_settings(scene: &Scene) -> RelaxSettings {
 struct RelaxInputs<'a> {
     version: u32,
     vesicle: super::VesicleParams,
-    flow: &'a super::Flow,
+    flow: super::Flow,
     time: Time,
     relax: &'a super::Relax,
     solver: Solver,
@@ -123,7 +145,8 @@ impl Scene {
     /// `[time]`, `[relax]`, `[solver]` and the constants above, serialised as JSON (floats
     /// exactly). Keys a single membrane cannot feel are left out: `time.max_steps` and
     /// `time.contact_dt` (the pair stage's), `solver.threads` (results do not depend on
-    /// it), `solver.coupling_points` and `solver.far_tolerance` (no other membrane).
+    /// it), `solver.coupling_points` and `solver.far_tolerance` (no other membrane), and
+    /// `flow.profile`, `flow.channel_width` and `[wall]` (the relaxation is in free shear).
     /// Vesicles with identical parameters share a key.
     pub fn relax_key(&self, index: usize) -> String {
         format!("{:016x}", fnv1a64(self.relax_canonical(index).as_bytes()))
@@ -136,7 +159,12 @@ impl Scene {
         let inputs = RelaxInputs {
             version: RELAX_KEY_VERSION,
             vesicle: self.vesicle(index),
-            flow: &self.flow,
+            // the relaxation runs in free shear: the profile and the wall do not enter
+            flow: super::Flow {
+                profile: FlowProfile::Shear,
+                channel_width: 0.0,
+                ..self.flow.clone()
+            },
             time: Time {
                 max_steps: time_defaults.max_steps,
                 contact_dt: time_defaults.contact_dt,

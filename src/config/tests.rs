@@ -37,6 +37,17 @@ fn default_file_mentions_every_key() {
         if table == "vesicle1" || table == "vesicle2" {
             continue;
         }
+        if table == "wall" {
+            // optional: commented out in the default file, every key shown
+            assert!(Scene::DEFAULT_TOML.contains("\n# [wall]\n"));
+            for key in keys.as_table().unwrap().keys() {
+                assert!(
+                    Scene::DEFAULT_TOML.contains(&format!("\n# {key} = ")),
+                    "wall.{key}"
+                );
+            }
+            continue;
+        }
         for key in keys.as_table().unwrap().keys() {
             assert!(
                 doc[table].as_table().unwrap().contains_key(key),
@@ -391,4 +402,52 @@ fn from_file_reports_path() {
     std::fs::remove_file(&path).unwrap();
     assert_eq!(s.pair.y0, 2.0);
     assert_eq!(s.flow.capillary, 5.0);
+}
+
+#[test]
+fn wall_scenes_are_checked_against_the_profile_and_the_vesicles() {
+    // the quadratic profile needs a wall and a channel wider than the vesicles
+    assert_invalid(&["flow.profile=quadratic"], "flow.profile", "quadratic");
+    assert_invalid(&["flow.channel_width=20"], "flow.channel_width", "20");
+    assert_invalid(
+        &["wall.position=-3", "flow.profile=quadratic"],
+        "flow.channel_width",
+        "0",
+    );
+    assert_invalid(
+        &[
+            "wall.position=-3",
+            "flow.profile=quadratic",
+            "flow.channel_width=3",
+        ],
+        "flow.channel_width",
+        "3",
+    );
+    // a wall through a vesicle's centre region, or between the two vesicles
+    assert_invalid(&["wall.position=-0.5"], "wall.position", "-0.5");
+    assert_invalid(&["wall.position=0", "pair.y0=4"], "wall.position", "0");
+    assert_invalid(&["wall.position=inf"], "wall.position", "inf");
+    let msg = err_with(&["wall.position=-0.5"]);
+    assert!(msg.contains("one side"), "{msg}");
+    let s = Scene::from_toml_str(
+        "",
+        &set(&[
+            "wall.position=-3",
+            "flow.profile=quadratic",
+            "flow.channel_width=20",
+        ]),
+    )
+    .unwrap();
+    assert_eq!(Scene::from_toml_str(&s.to_toml_string(), &[]).unwrap(), s);
+    assert_eq!(s.relax_key(0), Scene::default().relax_key(0));
+}
+
+#[test]
+fn free_space_scenes_serialise_without_the_wall_keys() {
+    let text = Scene::default().to_toml_string();
+    for key in ["wall", "profile", "channel_width"] {
+        assert!(!text.contains(key), "{key} in\n{text}");
+    }
+    let wall = Scene::from_toml_str("", &set(&["wall.position=-3"])).unwrap();
+    assert!(wall.to_toml_string().contains("[wall]"));
 }

@@ -1,7 +1,7 @@
 //! Range checks of every scene field: the first problem found names the field, the
 //! value and what is allowed.
 
-use super::{Scene, SceneError, VesicleParams, MAX_RUN_LEVEL, MIN_RUN_LEVEL};
+use super::{FlowProfile, Scene, SceneError, VesicleParams, MAX_RUN_LEVEL, MIN_RUN_LEVEL};
 
 /// The most solver threads a scene may ask for: far above any core count the solver
 /// can use, far below the count whose creation exhausts a machine.
@@ -26,7 +26,8 @@ impl Scene {
         self.validate_relax()?;
         self.validate_solver()?;
         self.validate_guard_and_record()?;
-        self.validate_separation()
+        self.validate_separation()?;
+        self.validate_wall()
     }
 
     fn validate_flow_and_vesicles(&self) -> Result<(), SceneError> {
@@ -231,6 +232,77 @@ impl Scene {
     pub fn estimated_steps(&self) -> f64 {
         let p = &self.pair;
         estimated_pair_steps(p.x0, p.x_end, self.flow.capillary, p.y0, self.time.dt)
+    }
+
+    /// The initial centre of vesicle `index` (0 or 1): `∓R12/2` (a).
+    fn initial_centre(&self, index: usize) -> [f64; 3] {
+        let p = &self.pair;
+        let sign = if index == 0 { -0.5 } else { 0.5 };
+        [sign * p.x0, sign * p.y0, sign * p.z0]
+    }
+
+    /// The flow profile against the wall, and the wall against the vesicles: both start
+    /// on one side of it, farther from it than their short semi-axis (the exact check
+    /// on the placed meshes is `protocol::start_pair`'s), and inside the channel.
+    fn validate_wall(&self) -> Result<(), SceneError> {
+        let f = &self.flow;
+        let quadratic = f.profile == FlowProfile::Quadratic;
+        let Some(wall) = &self.wall else {
+            if quadratic {
+                return Err(invalid(
+                    "flow.profile",
+                    "quadratic".into(),
+                    "shear without a [wall] (the quadratic profile is measured from the wall: add [wall] position)",
+                ));
+            }
+            return finite(
+                "flow.channel_width",
+                f.channel_width,
+                "0 without a [wall]",
+                |v| v == 0.0,
+            );
+        };
+        finite("wall.position", wall.position, "any finite number", |_| {
+            true
+        })?;
+        let heights: Vec<(f64, f64, f64)> = (0..2)
+            .map(|i| {
+                let (long, short) = self.semi_axes(i);
+                (self.initial_centre(i)[1] - wall.position, long, short)
+            })
+            .collect();
+        let side = heights[0].0.signum();
+        for (h, _, short) in &heights {
+            if h.signum() != side || h.abs() < *short {
+                return Err(invalid(
+                    "wall.position",
+                    wall.position.to_string(),
+                    &format!(
+                        "a plane with both vesicles on one side of it, each centre farther from it than its short semi-axis (centres at y = {} and {} a)",
+                        self.initial_centre(0)[1],
+                        self.initial_centre(1)[1]
+                    ),
+                ));
+            }
+        }
+        if !quadratic {
+            return finite(
+                "flow.channel_width",
+                f.channel_width,
+                "0 with the shear profile",
+                |v| v == 0.0,
+            );
+        }
+        let needed = heights
+            .iter()
+            .map(|(h, long, _)| h.abs() + long)
+            .fold(0.0, f64::max);
+        finite(
+            "flow.channel_width",
+            f.channel_width,
+            &format!("> {needed:.3} a with the quadratic profile: wider than the vesicles' heights above the wall plus their long semi-axes"),
+            |v| v > needed,
+        )
     }
 
     /// Certain overlap: closer than the sum of the short semi-axes.

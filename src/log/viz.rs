@@ -1,14 +1,16 @@
 //! Viewer messages in Foxglove's own schema types: `foxglove.SceneUpdate` (each membrane
-//! as a triangle list coloured by tension, an arrow for R12) and `foxglove.PointCloud`
+//! as a triangle list coloured by tension, an arrow for R12, the wall if there is one as
+//! a thin translucent slab) and `foxglove.PointCloud`
 //! (x, y, z, tension per vertex, as float32; rerun shows these as 3D points).
 
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::Moments;
 use crate::mesh::Vec3;
 use crate::sim::State;
+use crate::wall::Wall;
 use foxglove::messages::{
-    packed_element_field::NumericType, ArrowPrimitive, Color, KeyValuePair, PackedElementField,
-    Point3, PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp,
+    packed_element_field::NumericType, ArrowPrimitive, Color, CubePrimitive, KeyValuePair,
+    PackedElementField, Point3, PointCloud, Pose, Quaternion, SceneEntity, SceneUpdate, Timestamp,
     TriangleListPrimitive, Vector3,
 };
 
@@ -99,10 +101,15 @@ pub fn rotation_from_x(d: Vec3) -> [f64; 4] {
     [0.0, -d.z / n, d.y / n, w / n]
 }
 
-/// One entity per membrane (`vesicle/<i>`, a triangle list coloured by tension) and one
-/// (`r12`) holding an arrow from C1 to C2.
+/// One entity per membrane (`vesicle/<i>`, a triangle list coloured by tension), one
+/// (`r12`) holding an arrow from C1 to C2, and with a wall one more (`wall`).
 /// `moments` are those of `state`'s membranes (for the centroids).
-pub fn scene_update(state: &State, moments: &[Moments], colors: &TensionColors) -> SceneUpdate {
+pub fn scene_update(
+    state: &State,
+    moments: &[Moments],
+    colors: &TensionColors,
+    wall: Option<&Wall>,
+) -> SceneUpdate {
     let stamp = timestamp(state.time);
     let range = vec![
         KeyValuePair {
@@ -192,9 +199,45 @@ pub fn scene_update(state: &State, moments: &[Moments], colors: &TensionColors) 
             });
         }
     }
+    if let Some(wall) = wall {
+        entities.push(wall_entity(wall, moments, stamp));
+    }
     SceneUpdate {
         deletions: Vec::new(),
         entities,
+    }
+}
+
+/// Side of the square of wall drawn under the membranes (a).
+const WALL_EXTENT: f64 = 24.0;
+/// Thickness of the drawn wall (a), on the solid side of the plane.
+const WALL_THICKNESS: f64 = 0.05;
+
+/// The wall as a thin grey slab under the membranes' mean centroid (it follows the pair
+/// along the flow), its face on the plane.
+fn wall_entity(wall: &Wall, moments: &[Moments], stamp: Timestamp) -> SceneEntity {
+    let n = moments.len().max(1) as f64;
+    let centre = moments.iter().map(|m| m.centroid).sum::<Vec3>() / n;
+    let y = wall.position - 0.5 * WALL_THICKNESS * wall.fluid_side;
+    SceneEntity {
+        timestamp: Some(stamp),
+        frame_id: FRAME.into(),
+        id: "wall".into(),
+        cubes: vec![CubePrimitive {
+            pose: Some(identity_pose(Vec3::new(centre.x, y, centre.z))),
+            size: Some(Vector3 {
+                x: WALL_EXTENT,
+                y: WALL_THICKNESS,
+                z: WALL_EXTENT,
+            }),
+            color: Some(Color {
+                r: 0.55,
+                g: 0.55,
+                b: 0.6,
+                a: 0.6,
+            }),
+        }],
+        ..Default::default()
     }
 }
 

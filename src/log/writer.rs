@@ -7,11 +7,12 @@
 //! step and time. The solver's thread builds and encodes a step's messages and hands them
 //! over in one batch; compression and writing run on a writer thread.
 
-use crate::config::{LogCompression, Record, Scene};
+use crate::config::{imposed_flow, LogCompression, Record, Scene};
 use crate::log::proto::{self, v1};
 use crate::mesh::geometry::Moments;
 use crate::mesh::{Topology, Vec3};
 use crate::sim::{Observer, ObserverError, State, StepReport};
+use crate::wall::Wall;
 use mcap::records::Metadata;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -105,6 +106,8 @@ pub struct Recorder {
     topologies: Vec<Option<Arc<Topology>>>,
     last_state_step: Option<u64>,
     warned_contact: bool,
+    /// The scene's wall, drawn in `/scene`.
+    wall: Option<Wall>,
 }
 
 impl Recorder {
@@ -149,6 +152,7 @@ impl Recorder {
             topologies: vec![None; n_vesicles],
             last_state_step: None,
             warned_contact: false,
+            wall: imposed_flow(scene).wall(),
         })
     }
 
@@ -363,7 +367,7 @@ impl Recorder {
 
     fn record_viz(&mut self, state: &State, moments: &[Moments]) {
         let t = log_time(state.time);
-        let scene = super::viz::scene_update(state, moments, &self.colors);
+        let scene = super::viz::scene_update(state, moments, &self.colors, self.wall.as_ref());
         self.send(self.channels.scene, state.step, t, &scene);
         for (i, v) in state.vesicles.iter().enumerate() {
             let cloud = super::viz::point_cloud(v, state.time, &self.colors);

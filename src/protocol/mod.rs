@@ -4,12 +4,13 @@
 pub mod cache;
 pub mod contact_sensitivity;
 
-use crate::config::{step_params, ContactPolicy, Scene};
+use crate::config::{imposed_flow, step_params, ContactPolicy, Scene};
 use crate::membrane::contact::overlapping;
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::cross_section;
 use crate::mesh::{prolate_vesicle, MeshError, Vec3};
 use crate::sim::{Observer, ObserverError, SimError, Simulation, State, StepReport};
+use crate::wall::Wall;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -52,27 +53,54 @@ pub fn start_pair(
     let r12 = Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0);
     let state = place_pair(first, second, r12);
     check_no_overlap(&state)?;
+    if let Some(wall) = imposed_flow(scene).wall() {
+        check_clear_of_wall(&state, &wall)?;
+    }
     Ok(PairStart::fresh(state))
 }
 
-/// The initial vesicles intersect.
+/// The initial vesicles intersect each other or the wall.
 #[derive(Debug, thiserror::Error)]
-#[error("the initial vesicles overlap at R12 = ({x:.3}, {y:.3}, {z:.3}) a (pair.x0, pair.y0, pair.z0): move them apart")]
-pub struct OverlapError {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
+pub enum OverlapError {
+    #[error("the initial vesicles overlap at R12 = ({x:.3}, {y:.3}, {z:.3}) a (pair.x0, pair.y0, pair.z0): move them apart")]
+    Vesicles { x: f64, y: f64, z: f64 },
+    #[error("invalid value for wall.position: {position} (allowed: a plane no vesicle crosses; vesicle {vesicle} reaches {depth:.3} a past it: move the wall or the pair)")]
+    Wall {
+        position: f64,
+        vesicle: usize,
+        depth: f64,
+    },
 }
 
 /// Checks that a placed pair does not intersect.
 pub fn check_no_overlap(state: &State) -> Result<(), OverlapError> {
     if overlapping(&state.vesicles) {
         let r = state.r12();
-        return Err(OverlapError {
+        return Err(OverlapError::Vesicles {
             x: r.x,
             y: r.y,
             z: r.z,
         });
+    }
+    Ok(())
+}
+
+/// Checks that every vertex of every placed vesicle lies in the fluid, above the wall.
+pub fn check_clear_of_wall(state: &State, wall: &Wall) -> Result<(), OverlapError> {
+    for (k, v) in state.vesicles.iter().enumerate() {
+        let lowest = v
+            .mesh
+            .positions
+            .iter()
+            .map(|x| wall.height(x))
+            .fold(f64::INFINITY, f64::min);
+        if lowest <= 0.0 {
+            return Err(OverlapError::Wall {
+                position: wall.position,
+                vesicle: k + 1,
+                depth: -lowest,
+            });
+        }
     }
     Ok(())
 }

@@ -6,7 +6,6 @@
 
 use super::params::{Guard, Integrator, StepParams, CLOSE_GAP_EDGES};
 use super::report::{SimError, State};
-use crate::flow;
 use crate::membrane::contact::overlap;
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::{min_angle, Geometry};
@@ -62,13 +61,13 @@ pub(super) fn relative_velocity(
 ) -> Result<f64, String> {
     let mut max_velocity: f64 = 0.0;
     for (ui, x) in u.iter().zip(positions) {
-        let rel = (ui - flow::shear_velocity(p.capillary, x)).norm();
+        let rel = (ui - p.flow.velocity(x)).norm();
         if !rel.is_finite() {
             return Err("non-finite membrane velocity".into());
         }
         max_velocity = max_velocity.max(rel);
     }
-    let limit = p.guard.max_velocity * (1.0 + p.capillary);
+    let limit = p.guard.max_velocity * (1.0 + p.flow.capillary());
     if max_velocity > limit {
         return Err(format!("membrane velocity relative to the imposed flow reached {max_velocity:.3e}, above the limit {limit:.3e} (guard.max_velocity·(1+Ca))"));
     }
@@ -149,7 +148,7 @@ impl Oscillation {
         let (a, b) = (norm(now), norm(&before));
         let dot: f64 = now.iter().zip(&before).map(|(x, y)| x.dot(y)).sum();
         let rms = a / (now.len().max(1) as f64).sqrt();
-        let scale = 1.0 + p.capillary;
+        let scale = 1.0 + p.flow.capillary();
         if !(dot < -0.5 * a * b && rms > OSCILLATION_NOISE * scale) {
             self.reversals = 0;
             return Ok(());

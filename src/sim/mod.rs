@@ -100,8 +100,9 @@ impl Simulation {
             .iter()
             .map(|v| Hierarchy::new(&v.mesh.topology, 2))
             .collect();
+        // for the far coupling between membranes, and for the wall's coarse images
         let hierarchies = match hierarchies {
-            Some(h) if n > 1 => h,
+            Some(h) if n > 1 || params.flow.wall().is_some() => h,
             _ => Vec::new(),
         };
         Self {
@@ -219,6 +220,10 @@ impl Simulation {
             stages::refresh_self_quadrature(&mut self.caches.quadrature, &surfaces, p);
         let own: Vec<&SelfQuadrature> = self.caches.quadrature.iter().flatten().collect();
         let mut op = SingleLayer::with_self_quadrature(&surfaces, &own, &p.quadrature);
+        if let Some(wall) = p.flow.wall() {
+            let level = stages::wall_image_level(&wall, vesicles, geoms, &self.hierarchies);
+            op.use_wall(wall, (level > 0).then_some((&self.hierarchies[..], level)));
+        }
         let coupling = choose_coupling(
             &mut op,
             &self.hierarchies,
@@ -236,12 +241,12 @@ impl Simulation {
         let zeta = stages::starting_tension(vesicles, &predicted);
         let positions = stages::positions(vesicles);
         let (total, u0) =
-            stages::velocity_at_tension(&problem, &forces, &zeta, &positions, p.capillary);
+            stages::velocity_at_tension(&problem, &forces, &zeta, &positions, &p.flow);
         let target = stages::area_rate_targets(vesicles, geoms, p.area_relaxation_time);
         timings.stokes = t1.elapsed().as_secs_f64();
 
         let t2 = Instant::now();
-        let flow_scale = stages::flow_scale(&problem, &positions, p.capillary);
+        let flow_scale = stages::flow_scale(&problem, &positions, &p.flow);
         let solution = self
             .caches
             .tension
@@ -270,7 +275,7 @@ impl Simulation {
             far,
             coupling.far_allowed,
             coupling.distance,
-            p.capillary,
+            p.flow.capillary(),
             estimate,
         );
         timings.tension = t2.elapsed().as_secs_f64();
@@ -278,7 +283,7 @@ impl Simulation {
         let other_start = Instant::now();
         let max_velocity = guard::relative_velocity(p, &u, &positions)
             .map_err(|cause| guard::blow_up(&self.state, p, close, cause))?;
-        let reg_rate = p.mesh_regularization * p.capillary.max(1.0);
+        let reg_rate = p.mesh_regularization * p.flow.capillary().max(1.0);
         let explicit = stages::vertex_velocities(vesicles, geoms, &u, reg_rate);
         let t4 = Instant::now();
         let (step_velocity, implicit_iterations) = self.step_velocity(
@@ -381,7 +386,7 @@ fn choose_coupling<'a>(
 ) -> Coupling {
     let near_pairs = op.near_pairs;
     let far_allowed =
-        p.far_tolerance > 0.0 && !hierarchies.is_empty() && near_pairs == 0 && contacts.is_empty();
+        p.far_tolerance > 0.0 && hierarchies.len() > 1 && near_pairs == 0 && contacts.is_empty();
     let distance = stages::centroid_distance(geoms);
     let far_error = far.filter(|_| far_allowed).map(|f| f.at(distance));
     if far_error.is_some_and(|e| e <= p.far_tolerance) {

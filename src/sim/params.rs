@@ -3,6 +3,7 @@
 //! time η a³/κ). A scene becomes these through `config::step_params`, the only such
 //! conversion.
 
+use crate::flow::ImposedFlow;
 use crate::membrane::bending::BendingScheme;
 use crate::membrane::tension::TensionOptions;
 use crate::stokes::QuadratureOptions;
@@ -10,8 +11,9 @@ use crate::stokes::QuadratureOptions;
 /// Numerical parameters of the time step (all dimensionless in the solver units).
 #[derive(Debug, Clone)]
 pub struct StepParams {
-    /// Capillary number = shear rate `γ̇` in solver units; imposed flow `v∞ = Ca y e_x`.
-    pub capillary: f64,
+    /// The imposed flow; its capillary number (the shear rate `γ̇` in solver units, at
+    /// the wall if there is one) also scales the contact, smoothing and guard limits.
+    pub flow: ImposedFlow,
     /// Time step (η a³/κ).
     pub dt: f64,
     pub bending: BendingScheme,
@@ -59,6 +61,12 @@ pub struct StepParams {
 /// Reach of the short-range single layer in the semi-implicit step's linear operator
 /// (mean edge lengths): see [`crate::stokes::SingleLayer::local_part`].
 pub const IMPLICIT_RADIUS_EDGES: f64 = 3.0;
+
+/// Largest error of the wall's images relative to the largest image velocity that the
+/// choice of their summation level allows ([`crate::stokes::blake::image_level`]). The
+/// images are a correction of the order of a/h to the free single layer, so this keeps
+/// their error near 10⁻³ of the velocity at the paper's heights (h ≈ 3.6 a).
+pub const WALL_IMAGE_TOLERANCE: f64 = 1e-2;
 
 /// Gap (in mean edge lengths) below which a step uses [`StepParams::contact_dt`].
 pub const CLOSE_GAP_EDGES: f64 = 3.0;

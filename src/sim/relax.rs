@@ -58,19 +58,23 @@ pub enum RelaxError {
     NoFlow { capillary: f64 },
 }
 
-/// Relaxes `vesicle` (centred at the origin) in shear; `observer` sees every step.
+/// Relaxes `vesicle` (centred at the origin) in free shear at the shear rate of
+/// `params.flow` (a wall in it is left out); `observer` sees every step.
 pub fn relax(
     vesicle: Vesicle,
     params: StepParams,
     settings: &RelaxSettings,
     observer: &mut dyn Observer,
 ) -> Result<RelaxOutcome, RelaxError> {
-    if params.capillary <= 0.0 {
-        return Err(RelaxError::NoFlow {
-            capillary: params.capillary,
-        });
+    let rate = params.flow.capillary();
+    if rate <= 0.0 {
+        return Err(RelaxError::NoFlow { capillary: rate });
     }
-    let rate = params.capillary;
+    // the steady shape of free shear, whatever wall the pair will have
+    let params = StepParams {
+        flow: params.flow.free_space(),
+        ..params
+    };
     let window_steps = ((settings.window_strain / (rate * params.dt)).ceil() as u64).max(1);
     let max_steps = (settings.max_strain / (rate * params.dt)).ceil() as u64;
     let mut sim = Simulation::new(

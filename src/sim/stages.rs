@@ -4,8 +4,8 @@
 //! velocities, and the vertex update with its corrections. Units: lengths a, time
 //! η a³/κ, velocities κ/(η a²), forces κ/a, tensions κ/a².
 
-use super::params::{StepParams, CLOSE_GAP_EDGES};
-use crate::flow;
+use super::params::{StepParams, CLOSE_GAP_EDGES, WALL_IMAGE_TOLERANCE};
+use crate::flow::ImposedFlow;
 use crate::membrane::bending::Bending;
 use crate::membrane::constraints::restore_area_and_volume;
 use crate::membrane::contact::{
@@ -15,7 +15,10 @@ use crate::membrane::tension::TensionProblem;
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::Geometry;
 use crate::mesh::Vec3;
+use crate::stokes::blake::image_level;
+use crate::stokes::far::Hierarchy;
 use crate::stokes::{SelfQuadrature, SurfaceRef};
+use crate::wall::Wall;
 
 /// `Σ A_i u_i / Σ A_i`: the area-weighted mean of a vertex field.
 pub(super) fn area_mean(u: &[Vec3], areas: &[f64]) -> Vec3 {
@@ -66,7 +69,7 @@ pub(super) fn bending_and_contact_forces(
             vesicles,
             geoms,
             p.contact_range,
-            p.contact_strength * p.capillary.max(1.0),
+            p.contact_strength * p.flow.capillary().max(1.0),
         )
     } else {
         Vec::new()
@@ -138,6 +141,27 @@ pub(super) fn positions(vesicles: &[Vesicle]) -> Vec<Vec3> {
         .collect()
 }
 
+/// The hierarchy level the wall's images are summed on this step ([`image_level`] with
+/// [`WALL_IMAGE_TOLERANCE`], the lowest vertex and the largest mean edge of any
+/// membrane); 0 (every vertex) without hierarchies.
+pub(super) fn wall_image_level(
+    wall: &Wall,
+    vesicles: &[Vesicle],
+    geoms: &[Geometry],
+    hierarchies: &[Hierarchy],
+) -> usize {
+    if hierarchies.len() != vesicles.len() {
+        return 0;
+    }
+    let lowest = vesicles
+        .iter()
+        .flat_map(|v| v.mesh.positions.iter().map(|x| wall.height(x)))
+        .fold(f64::INFINITY, f64::min);
+    let edge = geoms.iter().map(|g| g.mean_edge).fold(0.0, f64::max);
+    let depth = hierarchies.iter().map(Hierarchy::depth).min().unwrap_or(0);
+    image_level(edge, lowest, depth, WALL_IMAGE_TOLERANCE)
+}
+
 /// The velocity before the tension solve, `u0 = S[F − Dᵀζ] + v∞` (κ/(η a²)), with the
 /// total force `F − Dᵀζ` (κ/a) it was made of.
 pub(super) fn velocity_at_tension(
@@ -145,7 +169,7 @@ pub(super) fn velocity_at_tension(
     forces: &[Vec3],
     zeta: &[f64],
     positions: &[Vec3],
-    capillary: f64,
+    flow: &ImposedFlow,
 ) -> (Vec<Vec3>, Vec<Vec3>) {
     let n = forces.len();
     let mut tension_force = vec![Vec3::zeros(); n];
@@ -157,7 +181,7 @@ pub(super) fn velocity_at_tension(
         .collect();
     let mut u0 = vec![Vec3::zeros(); n];
     problem.operator.apply(&total, &mut u0);
-    flow::add_shear(capillary, positions, &mut u0);
+    flow.add_to(positions, &mut u0);
     (total, u0)
 }
 
@@ -174,11 +198,8 @@ pub(super) fn area_rate_targets(vesicles: &[Vesicle], geoms: &[Geometry], tau: f
 }
 
 /// The scale of the area rates the tension must cancel: `‖D v∞‖` of the imposed flow.
-pub(super) fn flow_scale(problem: &TensionProblem, positions: &[Vec3], capillary: f64) -> f64 {
-    let shear: Vec<Vec3> = positions
-        .iter()
-        .map(|x| flow::shear_velocity(capillary, x))
-        .collect();
+pub(super) fn flow_scale(problem: &TensionProblem, positions: &[Vec3], flow: &ImposedFlow) -> f64 {
+    let shear: Vec<Vec3> = positions.iter().map(|x| flow.velocity(x)).collect();
     let mut rates = vec![0.0; positions.len()];
     problem.area_rates(&shear, &mut rates);
     rates.iter().map(|r| r * r).sum::<f64>().sqrt()

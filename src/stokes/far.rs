@@ -109,6 +109,37 @@ impl Hierarchy {
         f
     }
 
+    /// The membrane `d` levels down: its first `vertices(d)` positions and the nodal
+    /// forces restricted onto them (the total force kept).
+    pub fn restricted(
+        &self,
+        d: usize,
+        positions: &[Vec3],
+        forces: &[Vec3],
+    ) -> (Vec<Vec3>, Vec<Vec3>) {
+        (
+            positions[..self.vertices(d)].to_vec(),
+            self.restrict(d, forces),
+        )
+    }
+
+    /// Values at the vertices `d` levels down carried to every vertex of the fine mesh:
+    /// each vertex a level adds takes the mean of its two parents' (linear
+    /// interpolation along the edge it splits).
+    pub fn prolong(&self, d: usize, coarse: &[Vec3]) -> Vec<Vec3> {
+        assert_eq!(coarse.len(), self.vertices(d));
+        let mut values = coarse.to_vec();
+        for level in self.levels[..d].iter().rev() {
+            let added: Vec<Vec3> = level
+                .parents
+                .iter()
+                .map(|[a, b]| (values[*a] + values[*b]) * 0.5)
+                .collect();
+            values.extend(added);
+        }
+        values
+    }
+
     /// The velocity (κ/(η a²)) at `target_positions` induced by nodal forces `forces`
     /// (κ/a) on the membrane of `self` at `positions`, with the forces restricted `d ≥ 1`
     /// levels down (mixed-precision sum; the first moment restored exactly).

@@ -24,6 +24,7 @@ pub mod kernel;
 pub mod mixed;
 pub mod quadrature;
 
+pub mod blake;
 mod blocks;
 mod local;
 mod near_singular;

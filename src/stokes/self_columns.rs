@@ -1,6 +1,7 @@
 //! Column access to one membrane's self block of the single layer, for products with
 //! forces supported on a few vertices (forces κ/a, velocities κ/(η a²)).
 
+use super::blake::image_velocity;
 use super::blocks::Blocks;
 use super::kernel;
 use super::SingleLayer;
@@ -41,7 +42,8 @@ pub struct SelfColumns<'a> {
 
 impl SelfColumns<'_> {
     /// `out = S_ss F` for forces `F` nonzero only on the distinct vertices of `support`
-    /// (local index, force; κ/a), at every vertex of the membrane (κ/(η a²)).
+    /// (local index, force; κ/a), at every vertex of the membrane (κ/(η a²)), with the
+    /// wall's images of the membrane on itself if the operator has a wall.
     pub fn apply_sparse(&self, support: &[(usize, Vec3)], out: &mut [Vec3]) {
         assert_eq!(out.len(), self.positions.len());
         for (o, xi) in out.iter_mut().zip(&self.positions) {
@@ -55,6 +57,12 @@ impl SelfColumns<'_> {
                 }
             }
             *o = v * kernel::PREFACTOR;
+            // the membrane's own images in the wall, every pair (a column is cheap)
+            if let Some(images) = &self.op.wall {
+                for &(j, f) in support {
+                    *o += image_velocity(&images.wall, xi, &self.positions[j], &f);
+                }
+            }
         }
         let off = self.op.offsets[self.s];
         for &(j, f) in support {

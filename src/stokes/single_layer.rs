@@ -3,6 +3,7 @@
 //! point sum, directly or through the far coupling, and its application (forces κ/a,
 //! velocities κ/(η a²)).
 
+use super::blake::add_image_sum;
 use super::blocks::{Block, Blocks};
 #[cfg(doc)]
 use super::far;
@@ -14,6 +15,7 @@ use super::surface::coupling_source_of;
 use super::{CouplingPoints, QuadratureOptions, SelfQuadrature, SumPrecision, SurfaceRef};
 use crate::mesh::geometry::hat_centroids;
 use crate::mesh::Vec3;
+use crate::wall::Wall;
 use rayon::prelude::*;
 use std::borrow::Cow;
 
@@ -47,6 +49,17 @@ pub struct SingleLayer<'q> {
     /// Set by [`SingleLayer::use_far_coupling`]: the membranes' coarser levels, through
     /// which different membranes then interact.
     far: Option<&'q [Hierarchy]>,
+    /// Set by [`SingleLayer::use_wall`]: the no-slip wall whose images every nodal force
+    /// has, and the level they are summed on.
+    pub(super) wall: Option<WallImages<'q>>,
+}
+
+/// The wall and how its images are summed: over every vertex pair (`coarse` is `None`),
+/// or between the vertices `d` levels down of each membrane's hierarchy, with the forces
+/// restricted there and the velocities interpolated back.
+pub(super) struct WallImages<'q> {
+    pub(super) wall: Wall,
+    coarse: Option<(&'q [Hierarchy], usize)>,
 }
 
 impl SingleLayer<'static> {
@@ -182,6 +195,7 @@ impl<'q> SingleLayer<'q> {
             coupling_sources,
             sources_seen_by,
             far: None,
+            wall: None,
         }
     }
 
@@ -220,6 +234,44 @@ impl<'q> SingleLayer<'q> {
         assert_eq!(self.near_pairs, 0, "far coupling with near-singular pairs");
         assert!(hierarchies.iter().all(|h| h.depth() >= 1));
         self.far = Some(hierarchies);
+    }
+
+    /// From now on every nodal force also has its image in the no-slip `wall` (Blake's
+    /// system, [`super::blake`]), summed by the point rule: over all vertex pairs, or with
+    /// `coarse = Some((hierarchies, d))` between the vertices `d ≥ 1` levels down (a
+    /// sixteenth of the pairs per level; the image field is smooth on the scale of the
+    /// membranes' heights above the wall, see [`super::blake::image_level`]).
+    pub fn use_wall(&mut self, wall: Wall, coarse: Option<(&'q [Hierarchy], usize)>) {
+        if let Some((hierarchies, d)) = coarse {
+            assert_eq!(hierarchies.len(), self.offsets.len() - 1);
+            assert!(d >= 1 && hierarchies.iter().all(|h| h.depth() >= d));
+        }
+        self.wall = Some(WallImages { wall, coarse });
+    }
+
+    /// Adds the wall's images of `forces` to `out`.
+    fn add_wall_images(&self, images: &WallImages, forces: &[Vec3], out: &mut [Vec3]) {
+        let Some((hierarchies, d)) = images.coarse else {
+            let points: Vec<Vec3> = self.surface_points.iter().flatten().copied().collect();
+            add_image_sum(&images.wall, &points, &points, forces, out);
+            return;
+        };
+        let (mut sources, mut coarse_forces) = (Vec::new(), Vec::new());
+        for (s, h) in hierarchies.iter().enumerate() {
+            let (p, f) = h.restricted(d, &self.surface_points[s], &forces[self.range(s)]);
+            sources.extend(p);
+            coarse_forces.extend(f);
+        }
+        for (s, h) in hierarchies.iter().enumerate() {
+            let targets = &self.surface_points[s][..h.vertices(d)];
+            let mut u = vec![Vec3::zeros(); targets.len()];
+            add_image_sum(&images.wall, targets, &sources, &coarse_forces, &mut u);
+            let fine = h.prolong(d, &u);
+            out[self.range(s)]
+                .iter_mut()
+                .zip(&fine)
+                .for_each(|(o, v)| *o += v);
+        }
     }
 
     /// Whether [`SingleLayer::use_far_coupling`] is in effect.
@@ -308,7 +360,7 @@ impl<'q> SingleLayer<'q> {
 
     /// Velocity `u = S_h F` at every vertex for global nodal forces `forces` (one full
     /// kernel sum over all vertex pairs, or the far coupling's cheaper sums, plus the
-    /// sparse corrections).
+    /// sparse corrections, and the wall's images if there is one).
     pub fn apply(&self, forces: &[Vec3], out: &mut [Vec3]) {
         assert_eq!(forces.len(), self.len());
         let u = self.point_sum(forces);
@@ -332,6 +384,9 @@ impl<'q> SingleLayer<'q> {
                 });
         }
         self.subtract_normal(forces, out);
+        if let Some(images) = &self.wall {
+            self.add_wall_images(images, forces, out);
+        }
     }
 
     fn subtract_normal(&self, forces: &[Vec3], out: &mut [Vec3]) {
