@@ -436,7 +436,7 @@ fn the_contact_warning_quotes_the_sensitivity_measured_for_the_offset() {
 /// measure), reaching 1 when it stops, long before `relax.max_strain`.
 #[test]
 fn the_relaxation_reports_its_progress_towards_steady() {
-    use vesipair::config::{relax_settings, step_params, Scene};
+    use vesipair::config::{relax_params, relax_settings, Scene};
     use vesipair::sim::{Observer, ObserverError, RelaxWindow, State, StepReport};
     struct Windows(Vec<RelaxWindow>);
     impl Observer for Windows {
@@ -452,7 +452,7 @@ fn the_relaxation_reports_its_progress_towards_steady() {
     let mut windows = Windows(Vec::new());
     let o = vesipair::sim::relax::relax(
         vesipair::protocol::initial_vesicle(&scene, 0).expect("mesh"),
-        step_params(&scene),
+        relax_params(&scene),
         &relax_settings(&scene),
         &mut windows,
     )

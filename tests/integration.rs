@@ -4,6 +4,7 @@ mod decay;
 mod first_hour;
 mod foxglove_layout;
 mod layers;
+mod near_sphere;
 mod recording;
 mod runs;
 mod stability;

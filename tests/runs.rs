@@ -1,7 +1,7 @@
 //! Whole-run behaviour on coarse meshes: determinism, the blow-up guard, relaxation,
 //! the command line's handling of bad input.
 use std::process::Command;
-use vesipair::config::{relax_settings, step_params, Scene};
+use vesipair::config::{relax_params, relax_settings, step_params, Scene};
 use vesipair::mesh::Vec3;
 use vesipair::protocol::{initial_vesicle, place_pair, run_pair, PairStart, RunError};
 use vesipair::sim::relax::relax;
@@ -77,7 +77,7 @@ fn relaxation_reaches_steady_tank_treading() {
     let scene = coarse_scene(&["time.dt=2e-4"]);
     let o = relax(
         initial_vesicle(&scene, 0).expect("mesh"),
-        step_params(&scene),
+        relax_params(&scene),
         &relax_settings(&scene),
         &mut Silent,
     )

@@ -21,6 +21,9 @@ pub const MIN_RUN_LEVEL: u32 = 2;
 /// Largest icosphere level accepted for a run.
 pub const MAX_RUN_LEVEL: u32 = mesh::MAX_LEVEL;
 
+/// The default `time.tolerance` (a).
+pub const DEFAULT_STEP_TOLERANCE: f64 = 0.0;
+
 const _: () = assert!(MIN_RUN_LEVEL >= mesh::MIN_LEVEL && MIN_RUN_LEVEL <= MAX_RUN_LEVEL);
 
 /// Errors produced while reading, overriding or validating a scene.
@@ -222,6 +225,11 @@ pub struct Time {
     /// integrator (`sbdf2`) needs it at a close passage, where the membranes slide past
     /// each other by about `Ca · |y| · dt` per step and that must stay well below an edge.
     pub contact_dt: f64,
+    /// Tolerance of the step control (a), ≥ 0: each step's local error is estimated as
+    /// `(dt/2) maxᵢ |wᵢⁿ⁺¹ − wᵢⁿ|` (w: the vertices' step velocity), and the next step is
+    /// shortened below `dt` (or `contact_dt`) to keep it near this, and lengthened back
+    /// once it is below. 0 keeps every step at `dt`.
+    pub tolerance: f64,
 }
 
 /// Name of the time integrator (the implementation lives in `sim`).
@@ -255,6 +263,7 @@ impl Default for Time {
             max_steps: 2_000_000,
             integrator: IntegratorName::Ab2,
             contact_dt: 0.0,
+            tolerance: DEFAULT_STEP_TOLERANCE,
         }
     }
 }
@@ -273,6 +282,10 @@ pub struct Relax {
     pub shape_tolerance: f64,
     /// Initial inclination of the long axis from the flow direction (rad), in (−π/2, π/2).
     pub initial_inclination: f64,
+    /// Integrator of the relaxation (same names as `time.integrator`), at `time.dt`. Only
+    /// the steady state counts here, and `sbdf2` (the default) reaches it at any ν: the
+    /// explicit integrators' step limit falls with a near-sphere's large tension.
+    pub integrator: IntegratorName,
 }
 
 impl Default for Relax {
@@ -283,6 +296,7 @@ impl Default for Relax {
             angle_tolerance: 1e-3,
             shape_tolerance: 1e-3,
             initial_inclination: std::f64::consts::FRAC_PI_4,
+            integrator: IntegratorName::Sbdf2,
         }
     }
 }
@@ -402,6 +416,11 @@ pub struct Solver {
     /// Start each tension solve from the linear extrapolation of the last two steps'
     /// tensions (fewer iterations); `false` starts from the last tension.
     pub tension_extrapolation: bool,
+    /// What `vesicle.reduced_volume` prescribes of the mesh: `flat` (its flat
+    /// triangles' ν, the default) or `relative` (ν times its icosphere's ν, so that the
+    /// excess area over the mesh's round shape is the continuum's; it reaches ν up to 1
+    /// at any level and converges with a smaller error: docs/near-sphere.md).
+    pub mesh_reduced_volume: MeshReducedVolume,
     /// Rayon threads; 0 = all cores.
     pub threads: usize,
 }
@@ -426,6 +445,7 @@ impl Default for Solver {
             contact_strength: 50.0,
             preconditioner_refresh: 100,
             tension_extrapolation: true,
+            mesh_reduced_volume: MeshReducedVolume::Flat,
             threads: 0,
         }
     }
@@ -649,12 +669,14 @@ impl Scene {
 
 mod flow;
 pub use flow::{Flow, FlowProfile, WallParams};
+mod mesh_volume;
+pub use mesh_volume::MeshReducedVolume;
 mod overrides;
 use overrides::{apply_override, check_keys, schema};
 mod params;
 pub use params::{
-    imposed_flow, relax_settings, step_params, PRECONDITIONER_ITERATIONS, QUADRATURE_DRIFT,
-    RELAX_KEY_VERSION, VOLUME_CORRECTION,
+    imposed_flow, relax_params, relax_settings, step_params, PRECONDITIONER_ITERATIONS,
+    QUADRATURE_DRIFT, RELAX_KEY_VERSION, VOLUME_CORRECTION,
 };
 mod validate;
 pub use validate::{estimated_pair_steps, MAX_THREADS};

@@ -85,12 +85,9 @@ pub fn step_params(scene: &Scene) -> StepParams {
         preconditioner_refresh: u64::from(s.preconditioner_refresh),
         preconditioner_iterations: PRECONDITIONER_ITERATIONS,
         tension_extrapolation: s.tension_extrapolation,
-        integrator: match scene.time.integrator {
-            IntegratorName::Euler => Integrator::Euler,
-            IntegratorName::Ab2 => Integrator::AdamsBashforth2,
-            IntegratorName::Sbdf2 => Integrator::SemiImplicitBdf2,
-        },
+        integrator: integrator(scene.time.integrator),
         contact_dt: scene.time.contact_dt,
+        step_tolerance: scene.time.tolerance,
         implicit: ImplicitOptions {
             tolerance: s.implicit_tolerance,
             max_iterations: s.implicit_max_iterations as usize,
@@ -103,6 +100,23 @@ pub fn step_params(scene: &Scene) -> StepParams {
             min_gap: scene.guard.min_gap,
             oscillation_steps: scene.guard.oscillation_steps,
         },
+    }
+}
+
+/// The step parameters of the single-vesicle relaxation: the pair stage's, with
+/// `relax.integrator`.
+pub fn relax_params(scene: &Scene) -> StepParams {
+    StepParams {
+        integrator: integrator(scene.relax.integrator),
+        ..step_params(scene)
+    }
+}
+
+fn integrator(name: IntegratorName) -> Integrator {
+    match name {
+        IntegratorName::Euler => Integrator::Euler,
+        IntegratorName::Ab2 => Integrator::AdamsBashforth2,
+        IntegratorName::Sbdf2 => Integrator::SemiImplicitBdf2,
     }
 }
 
@@ -144,8 +158,8 @@ impl Scene {
     /// Stable 16-hex-digit key (FNV-1a 64) of everything the single-vesicle relaxation
     /// of vesicle `index` depends on: that vesicle's resolved parameters, `[flow]`,
     /// `[time]`, `[relax]`, `[solver]` and the constants above, serialised as JSON (floats
-    /// exactly). Keys a single membrane cannot feel are left out: `time.max_steps` and
-    /// `time.contact_dt` (the pair stage's), `solver.threads` (results do not depend on
+    /// exactly). Keys a single membrane cannot feel are left out: `time.max_steps`,
+    /// `time.contact_dt` and `time.integrator` (the pair stage's), `solver.threads` (results do not depend on
     /// it), `solver.coupling_points` and `solver.far_tolerance` (no other membrane), and
     /// `flow.profile`, `flow.channel_width` and `[wall]` (the relaxation is in free shear).
     /// Vesicles with identical parameters share a key.
@@ -169,6 +183,8 @@ impl Scene {
             time: Time {
                 max_steps: time_defaults.max_steps,
                 contact_dt: time_defaults.contact_dt,
+                // the relaxation has its own, relax.integrator
+                integrator: time_defaults.integrator,
                 ..self.time.clone()
             },
             relax: &self.relax,

@@ -1,7 +1,10 @@
 //! Range checks of every scene field: the first problem found names the field, the
 //! value and what is allowed.
 
-use super::{FlowProfile, Scene, SceneError, VesicleParams, MAX_RUN_LEVEL, MIN_RUN_LEVEL};
+use super::{
+    FlowProfile, MeshReducedVolume, Scene, SceneError, VesicleParams, MAX_RUN_LEVEL, MIN_RUN_LEVEL,
+};
+use crate::mesh;
 
 /// The most solver threads a scene may ask for: far above any core count the solver
 /// can use, far below the count whose creation exhausts a machine.
@@ -45,9 +48,13 @@ impl Scene {
             |v| v == 1.0,
         )?;
 
-        validate_vesicle("vesicle", &self.vesicle)?;
+        validate_vesicle("vesicle", &self.vesicle, self.solver.mesh_reduced_volume)?;
         for (name, o) in [("vesicle1", &self.vesicle1), ("vesicle2", &self.vesicle2)] {
-            validate_vesicle(name, &o.apply(&self.vesicle))?;
+            validate_vesicle(
+                name,
+                &o.apply(&self.vesicle),
+                self.solver.mesh_reduced_volume,
+            )?;
         }
 
         Ok(())
@@ -77,6 +84,12 @@ impl Scene {
         finite("time.contact_dt", self.time.contact_dt, ">= 0", |v| {
             v >= 0.0
         })?;
+        finite(
+            "time.tolerance",
+            self.time.tolerance,
+            ">= 0 (0: fixed steps)",
+            |v| v >= 0.0,
+        )?;
         int("time.max_steps", self.time.max_steps, "> 0", |v| v > 0)?;
         // refused only when even the fastest measured passage (0.6 of the estimate) would
         // hit the limit: a run near it may still finish, and is resumable if it does not
@@ -349,7 +362,11 @@ fn int(field: &str, v: u64, allowed: &str, ok: impl Fn(u64) -> bool) -> Result<(
     }
 }
 
-fn validate_vesicle(prefix: &str, v: &VesicleParams) -> Result<(), SceneError> {
+fn validate_vesicle(
+    prefix: &str,
+    v: &VesicleParams,
+    reference: MeshReducedVolume,
+) -> Result<(), SceneError> {
     finite(
         &format!("{prefix}.reduced_volume"),
         v.reduced_volume,
@@ -364,6 +381,22 @@ fn validate_vesicle(prefix: &str, v: &VesicleParams) -> Result<(), SceneError> {
             v.mesh_level.to_string(),
             &format!("integer {MIN_RUN_LEVEL}..={MAX_RUN_LEVEL}"),
         ));
+    }
+    if reference == MeshReducedVolume::Flat {
+        let round = mesh::icosphere_reduced_volume(v.mesh_level).map_err(|e| {
+            invalid(
+                &format!("{prefix}.mesh_level"),
+                v.mesh_level.to_string(),
+                &e.to_string(),
+            )
+        })?;
+        if v.reduced_volume > round {
+            return Err(invalid(
+                &format!("{prefix}.reduced_volume"),
+                v.reduced_volume.to_string(),
+                &format!("(0, {round:.5}] at mesh level {}, the flat triangles of whose icosphere have ν = {round:.5}; set solver.mesh_reduced_volume = \"relative\" (the excess area over the mesh's own round shape is then the continuum's) or a finer vesicle.mesh_level", v.mesh_level),
+            ));
+        }
     }
     Ok(())
 }

@@ -13,6 +13,16 @@ use std::sync::Arc;
 /// field is a plain double; error estimates are never negative).
 pub const NO_FAR_ERROR: f64 = -1.0;
 
+/// `step_error` of a [`v1::SolverStats`] for a step without an estimate, and
+/// `step_limit` for a next step at the scene's size (both plain doubles in the schema).
+pub const NO_STEP_ERROR: f64 = -1.0;
+pub const NO_STEP_LIMIT: f64 = 0.0;
+
+/// The step control's limit on the step after the one `s` records.
+pub fn step_limit(s: &v1::SolverStats) -> Option<f64> {
+    (s.step_limit > NO_STEP_LIMIT).then_some(s.step_limit)
+}
+
 /// A recorded message does not describe a valid domain object.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -157,6 +167,8 @@ pub fn solver_stats(report: &StepReport) -> v1::SolverStats {
         implicit_iterations: report.implicit_iterations as u32,
         far_coupling: report.far_coupling,
         far_error: report.far_error.unwrap_or(NO_FAR_ERROR),
+        step_error: report.step_error.unwrap_or(NO_STEP_ERROR),
+        step_limit: report.step_limit.unwrap_or(NO_STEP_LIMIT),
     }
 }
 
@@ -167,6 +179,8 @@ pub fn step_report(s: &v1::SolverStats, p: &v1::PairState) -> StepReport {
         step: s.step,
         time: s.time,
         dt: s.dt,
+        step_error: (s.step_error >= 0.0).then_some(s.step_error),
+        step_limit: step_limit(s),
         velocities: Vec::new(),
         tension_iterations: s.tension_iterations as usize,
         tension_residual: s.tension_residual,

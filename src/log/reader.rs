@@ -369,7 +369,8 @@ impl Log {
 
     /// The `log_time` window (ns) holding `selection`. The chunk index holds times only:
     /// a step range maps to times through the run's `time.dt` (metadata record `run`; the
-    /// lower end through `min(dt, time.contact_dt)`, the step at a close passage), widened
+    /// lower end through `min(dt, time.contact_dt)`, the step at a close passage, or the
+    /// shortest step the step control allows when `time.tolerance` is on), widened
     /// by two steps, and the messages are then filtered by step exactly.
     fn time_window(&self, selection: Selection) -> (u64, u64) {
         match selection {
@@ -389,6 +390,11 @@ impl Log {
                 let smallest = match (dt, key("time.contact_dt")) {
                     (Some(dt), Some(close)) => Some(dt.min(close)),
                     (dt, _) => dt,
+                };
+                // under step control a step may be as short as the control allows
+                let smallest = match key("time.tolerance") {
+                    Some(_) => dt.map(|dt| dt * crate::sim::step_control::SMALLEST_STEP_FRACTION),
+                    None => smallest,
                 };
                 match (dt, smallest) {
                     (Some(dt), Some(smallest)) => (

@@ -160,6 +160,14 @@ fn stats_until(g: &Gathered, step: u64) -> PairStats {
     stats
 }
 
+/// The step control's limit on the step after `step`, as its solver record holds it.
+fn step_limit_after(g: &Gathered, step: u64) -> Option<f64> {
+    g.solver
+        .iter()
+        .find(|f| f.step == step)
+        .and_then(|f| convert::step_limit(&f.message))
+}
+
 /// Finds the last checkpoint of `log` and rebuilds the run's state there.
 pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
     let mut g = gather(log)?;
@@ -193,6 +201,7 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
                 vesicles,
                 time,
                 step,
+                step_limit: step_limit_after(&g, step),
             },
             r12_initial,
             r0: info.r0,

@@ -8,7 +8,9 @@
 pub mod geometry;
 pub mod shapes;
 
-pub use shapes::{ellipsoid, prolate_semi_axes, prolate_vesicle, spheroid_area};
+pub use shapes::{
+    ellipsoid, icosphere_reduced_volume, prolate_semi_axes, prolate_vesicle, spheroid_area,
+};
 
 use nalgebra::Vector3;
 use std::collections::HashMap;
@@ -59,6 +61,8 @@ pub enum MeshError {
     },
     #[error("face {face} repeats a vertex: {vertices:?}")]
     DegenerateFace { face: usize, vertices: [usize; 3] },
+    #[error("a level-{level} mesh cannot have the reduced volume {nu}: its flat triangles reach at most {largest:.5}, the icosphere's own")]
+    ReducedVolumeOutOfReach { nu: f64, level: u32, largest: f64 },
 }
 
 impl Topology {

@@ -61,6 +61,19 @@ pub fn ellipsoid(level: u32, axes: [f64; 3]) -> Result<Mesh, MeshError> {
     Ok(m)
 }
 
+/// Relative slack of the comparison of a requested ν with the icosphere's: a request of
+/// exactly the icosphere's value, computed elsewhere, may differ from it in the last bits.
+const ROUND_SLACK: f64 = 1e-12;
+
+/// The reduced volume `ν_h = 6√π V_h / A_h^{3/2}` of the level-`level` icosphere, the
+/// round shape every mesh starts from: 0.99409, 0.99852, 0.99963 and 0.99991 at levels 2
+/// to 5 (its flat triangles lose area and volume at O(h²); moving its vertices to the
+/// least area at its volume raises it by only 4e-5 at level 3).
+pub fn icosphere_reduced_volume(level: u32) -> Result<f64, MeshError> {
+    let sphere = icosphere(level)?;
+    Ok(Geometry::new(&sphere.topology, &sphere.positions).reduced_volume())
+}
+
 /// Prolate vesicle of reduced volume `nu` and volume-equivalent radius `radius` *as
 /// triangulated*, long axis in the xy plane at angle `inclination` (radians) from x.
 ///
@@ -71,8 +84,8 @@ pub fn ellipsoid(level: u32, axes: [f64; 3]) -> Result<Mesh, MeshError> {
 /// with a smaller volume and reduced volume (ν_h = 0.9486 at level 3 and 0.9496 at level 4
 /// for ν = 0.95), and since the run keeps the discrete area and volume, each level would
 /// simulate a different vesicle. The aspect ratio converges to the continuum one at
-/// O(h²). If `nu` is at or above the icosphere's own `ν_h` (about 1 − 3e-3 at level 3),
-/// the result is the scaled icosphere.
+/// O(h²). A `nu` above the icosphere's own `ν_h` ([`icosphere_reduced_volume`]: 0.99852
+/// at level 3) is out of the level's reach: [`MeshError::ReducedVolumeOutOfReach`].
 pub fn prolate_vesicle(
     level: u32,
     nu: f64,
@@ -93,7 +106,15 @@ pub fn prolate_vesicle(
         (positions, g)
     };
     let discrete_nu = |ratio: f64| stretched(ratio).1.reduced_volume();
-    let ratio = if nu >= discrete_nu(1.0) {
+    let round = discrete_nu(1.0);
+    if nu > round * (1.0 + ROUND_SLACK) {
+        return Err(MeshError::ReducedVolumeOutOfReach {
+            nu,
+            level,
+            largest: round,
+        });
+    }
+    let ratio = if nu >= round {
         1.0
     } else {
         aspect_ratio_for(nu, discrete_nu)
@@ -162,8 +183,20 @@ mod tests {
             );
             assert!(orders.iter().all(|&p| p > 1.8), "orders {orders:?}");
         }
-        // At ν = 1 (and above the icosphere's own ν_h) the result is the scaled icosphere.
-        let m = prolate_vesicle(3, 1.0, 2.0, 0.4).unwrap();
+        // At the icosphere's own ν_h the result is the scaled icosphere; above it, an error.
+        let round = icosphere_reduced_volume(3).unwrap();
+        println!(
+            "icosphere ν_h, levels 2-5: {:?}",
+            (2..=5)
+                .map(|l| icosphere_reduced_volume(l).unwrap())
+                .collect::<Vec<_>>()
+        );
+        assert!((round - 0.998522).abs() < 1e-6, "level 3: {round}");
+        assert!(matches!(
+            prolate_vesicle(3, 1.0, 2.0, 0.4),
+            Err(MeshError::ReducedVolumeOutOfReach { level: 3, .. })
+        ));
+        let m = prolate_vesicle(3, round, 2.0, 0.4).unwrap();
         let g = Geometry::new(&m.topology, &m.positions);
         let r: Vec<f64> = m.positions.iter().map(|p| p.norm()).collect();
         let spread =

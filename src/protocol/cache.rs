@@ -3,7 +3,7 @@
 //! treated as absent and recomputed.
 
 use crate::config::Scene;
-use crate::config::{relax_settings, step_params};
+use crate::config::{relax_params, relax_settings};
 use crate::membrane::Vesicle;
 use crate::mesh::{icosphere, MeshError, Vec3};
 use crate::protocol::{initial_vesicle, start_pair, OverlapError, PairStart};
@@ -60,7 +60,7 @@ pub fn load_or_relax(
         initial_vesicle(scene, index).map_err(|source| CacheError::Mesh { vesicle, source })?;
     let outcome = relax(
         initial,
-        step_params(scene),
+        relax_params(scene),
         &relax_settings(scene),
         observer,
     )

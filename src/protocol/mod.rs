@@ -5,11 +5,11 @@ pub mod cache;
 pub mod contact_sensitivity;
 pub mod mobility;
 
-use crate::config::{imposed_flow, step_params, ContactPolicy, Scene};
+use crate::config::{imposed_flow, step_params, ContactPolicy, MeshReducedVolume, Scene};
 use crate::membrane::contact::overlapping;
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::cross_section;
-use crate::mesh::{prolate_vesicle, MeshError, Vec3};
+use crate::mesh::{icosphere_reduced_volume, prolate_vesicle, MeshError, Vec3};
 use crate::sim::{Observer, ObserverError, SimError, Simulation, State, StepReport};
 use crate::wall::Wall;
 use serde::{Deserialize, Serialize};
@@ -19,12 +19,23 @@ use std::time::Instant;
 /// scene's initial inclination, centred at the origin.
 pub fn initial_vesicle(scene: &Scene, index: usize) -> Result<Vesicle, MeshError> {
     let p = scene.vesicle(index);
+    let nu = p.reduced_volume * round_reduced_volume(scene, index)?;
     Ok(Vesicle::new(prolate_vesicle(
         p.mesh_level,
-        p.reduced_volume,
+        nu,
         p.radius,
         scene.relax.initial_inclination,
     )?))
+}
+
+/// The mesh ν that stands for ν = 1 under `solver.mesh_reduced_volume`: 1 (`flat`), or
+/// the icosphere's of vesicle `index`'s level (`relative`). A mesh of ν_h stands for
+/// the reduced volume `ν_h / round_reduced_volume`.
+pub fn round_reduced_volume(scene: &Scene, index: usize) -> Result<f64, MeshError> {
+    match scene.solver.mesh_reduced_volume {
+        MeshReducedVolume::Flat => Ok(1.0),
+        MeshReducedVolume::Relative => icosphere_reduced_volume(scene.vesicle(index).mesh_level),
+    }
 }
 
 /// Places copies of two relaxed vesicles so that `R12 = C2 − C1 = r12`, symmetric about

@@ -16,6 +16,7 @@ pub mod params;
 pub mod relax;
 pub mod report;
 mod stages;
+pub mod step_control;
 
 pub use params::{
     Guard, ImplicitOptions, Integrator, StepParams, CLOSE_GAP_EDGES, IMPLICIT_RADIUS_EDGES,
@@ -139,7 +140,7 @@ impl Simulation {
         let close = stages::membranes_close(&geoms, || {
             self.caches.history.gap.unwrap_or_else(|| min_gap(vesicles))
         });
-        let dt = stages::step_size(&p, close);
+        let dt = stages::step_size(&p, close).min(self.state.step_limit.unwrap_or(f64::INFINITY));
         let v = self.velocities(&p, &geoms, (dt, close), t0, &mut timings)?;
         let advanced = stages::advance(
             &mut self.state.vesicles,
@@ -159,6 +160,22 @@ impl Simulation {
             .oscillation
             .update(&p, history.explicit_velocity.as_ref(), &v.explicit)
             .map_err(blow_up)?;
+        let step_error = history
+            .step_velocity
+            .as_ref()
+            .filter(|w| p.step_tolerance > 0.0 && w.len() == v.step_velocity.len())
+            .map(|w| step_control::step_error(w, &v.step_velocity, dt));
+        if let Some(error) = step_error {
+            let limit = step_control::next_step_limit(dt, error, p.step_tolerance, p.dt);
+            if limit < step_control::SMALLEST_STEP_FRACTION * p.dt {
+                return Err(blow_up(format!(
+                    "the step control cut the step to {limit:.3e}, below {} of time.dt: the local error estimate was {error:.3e} a against time.tolerance = {:.1e} a",
+                    step_control::SMALLEST_STEP_FRACTION,
+                    p.step_tolerance
+                )));
+            }
+            self.state.step_limit = (limit < p.dt).then_some(limit);
+        }
         history.tension_change = Some(
             v.predicted
                 .iter()
@@ -177,6 +194,8 @@ impl Simulation {
             step: self.state.step,
             time: self.state.time,
             dt,
+            step_error,
+            step_limit: self.state.step_limit,
             velocities: advanced.velocities,
             tension_iterations: v.stats.iterations,
             tension_residual: v.stats.residual,

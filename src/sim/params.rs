@@ -51,6 +51,10 @@ pub struct StepParams {
     /// `min(dt, contact_dt)`; 0 keeps `dt` throughout. The integrators use their
     /// variable-step forms across the change.
     pub contact_dt: f64,
+    /// Tolerance of the step control (a): the largest local error estimate
+    /// `(dt/2) maxᵢ |wᵢⁿ⁺¹ − wᵢⁿ|` a step may have before the next is shortened (see
+    /// [`super::step_control`]); 0 keeps the step fixed.
+    pub step_tolerance: f64,
     /// Error budget of the far coupling between membranes (see
     /// [`crate::stokes::SingleLayer::use_far_coupling`]): used for a step when the last
     /// estimate of its largest velocity error (renewed every `FAR_CHECK_STEPS` steps,

@@ -9,6 +9,10 @@ use super::{Observer, RelaxWindow, SimError, Simulation, State, StepParams, Step
 use crate::membrane::Vesicle;
 use crate::mesh::geometry::{cross_section, inclination_and_moments};
 
+/// Slack, in scene steps, of the comparisons of the time reached with a window's end:
+/// far above the rounding of a sum of steps, far below one step.
+const ROUNDING: f64 = 1e-6;
+
 /// When the relaxation counts as steady.
 #[derive(Debug, Clone)]
 pub struct RelaxSettings {
@@ -75,8 +79,12 @@ pub fn relax(
         flow: params.flow.free_space(),
         ..params
     };
-    let window_steps = ((settings.window_strain / (rate * params.dt)).ceil() as u64).max(1);
-    let max_steps = (settings.max_strain / (rate * params.dt)).ceil() as u64;
+    // windows and the limit are whole numbers of the scene's step; with the step control
+    // a window is the same stretch of time in more, shorter steps
+    let window_time = ((settings.window_strain / (rate * params.dt)).ceil()).max(1.0) * params.dt;
+    let max_time = (settings.max_strain / (rate * params.dt)).ceil() * params.dt;
+    let slack = ROUNDING * params.dt;
+    let reached = |time: f64, end: f64| time >= end - slack;
     let mut sim = Simulation::new(State::initial(vec![vesicle]), params);
     let shape = |sim: &Simulation| {
         let v = &sim.state.vesicles[0];
@@ -86,8 +94,9 @@ pub fn relax(
     let mut last: Option<StepReport> = None;
     let (mut angle_change, mut shape_change) = (f64::INFINITY, f64::INFINITY);
     let mut first_excess: Option<f64> = None;
-    while sim.state.step < max_steps {
-        for _ in 0..window_steps {
+    while !reached(sim.state.time, max_time) {
+        let window_end = sim.state.time + window_time;
+        while !reached(sim.state.time, window_end) {
             let report = sim.step()?;
             observer.observe(&sim.state, &report)?;
             last = Some(report);

@@ -14,6 +14,10 @@ pub struct State {
     pub time: f64,
     /// Steps taken.
     pub step: u64,
+    /// Largest size of the next step set by the step control (η a³/κ; `None`: the
+    /// scene's step). Part of the state, not of the caches, so that a run reset or
+    /// resumed at a checkpoint continues with the steps it would have taken.
+    pub step_limit: Option<f64>,
 }
 
 impl State {
@@ -23,6 +27,7 @@ impl State {
             vesicles,
             time: 0.0,
             step: 0,
+            step_limit: None,
         }
     }
 
@@ -67,8 +72,14 @@ pub struct StepReport {
     /// Step number just completed (1-based) and the time reached.
     pub step: u64,
     pub time: f64,
-    /// This step's size (η a³/κ): `dt`, or `contact_dt` at a close passage.
+    /// This step's size (η a³/κ): `dt`, or `contact_dt` at a close passage, or less
+    /// where the step control limits it.
     pub dt: f64,
+    /// The step control's local error estimate of this step (a; `None` without step
+    /// control or before the velocity history it needs) and the limit it set for the
+    /// next step (η a³/κ): see [`super::step_control`].
+    pub step_error: Option<f64>,
+    pub step_limit: Option<f64>,
     /// Full membrane velocity at each vertex of each vesicle, at the start of the step.
     pub velocities: Vec<Vec<Vec3>>,
     pub tension_iterations: usize,

@@ -268,7 +268,7 @@ fn run_command(command: &Command) -> Result<()> {
             init_threads(scene.solver.threads)?;
             let index = usize::from(*vesicle) - 1;
             let o = relaxed(&scene, index, &dir, work.quiet, *force)?;
-            print_relaxed(index, &o);
+            print_relaxed(&scene, index, &o)?;
         }
         Command::Run {
             scene,

@@ -51,9 +51,21 @@ pub(crate) fn relaxed(
     Ok(outcome)
 }
 
-pub(crate) fn print_relaxed(index: usize, o: &RelaxOutcome) {
-    let g = o.vesicle.geometry();
-    println!("vesicle {}: inclination ψ = {:.4} rad ({:.2}°), tank-treading period {:.5} η a³/κ, reduced volume {:.4}, xy cross-section radius R0 = {:.4} a", index + 1, o.inclination, o.inclination.to_degrees(), o.period, g.reduced_volume(), o.cross_section_radius);
+/// The relaxed vesicle `index` of `scene` in one line; its reduced volume as the scene
+/// prescribes it (`solver.mesh_reduced_volume`), with the mesh's own where they differ.
+pub(crate) fn print_relaxed(scene: &Scene, index: usize, o: &RelaxOutcome) -> Result<()> {
+    let mesh_nu = o.vesicle.geometry().reduced_volume();
+    let round = vesipair::protocol::round_reduced_volume(scene, index)?;
+    let nu = if round == 1.0 {
+        format!("{mesh_nu:.6}")
+    } else {
+        format!(
+            "{:.6} (the mesh's flat triangles: {mesh_nu:.6}, its icosphere's {round:.6})",
+            mesh_nu / round
+        )
+    };
+    println!("vesicle {}: inclination ψ = {:.4} rad ({:.2}°), tank-treading period {:.5} η a³/κ, reduced volume {nu}, xy cross-section radius R0 = {:.4} a", index + 1, o.inclination, o.inclination.to_degrees(), o.period, o.cross_section_radius);
+    Ok(())
 }
 
 /// Set by Ctrl-C: the run ends its current step, finishes the log and exits non-zero.
@@ -302,7 +314,7 @@ pub(crate) fn cmd_run(
         relaxed(&scene, 1, &dir, work.quiet, false)?
     };
     if !work.quiet {
-        print_relaxed(0, &first);
+        print_relaxed(&scene, 0, &first)?;
     }
     let start = start_pair(&scene, &first.vesicle, &second.vesicle)?;
     let recorder = Recorder::start_run(out, &scene, &start)?;
