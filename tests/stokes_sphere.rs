@@ -670,3 +670,64 @@ fn the_coupling_converges_to_the_exterior_field_of_a_sphere() {
         );
     }
 }
+
+/// The close passage's known answers (examples/two_spheres.rs has levels 3–5 and gaps
+/// 0.2–0.01 a): unit spheres 0.1 a and 0.01 a apart, the single layer at one sphere's
+/// vertices from the other's traction through the solver's coupling. `S[n]` is exactly
+/// 0; a uniform traction gives the translating sphere's exterior field (compared with
+/// that of the force the mesh carries, so that the mesh's area deficit is not counted).
+/// Both errors are gap-independent and about halve from level 3 to 4: the near field is
+/// first order in h (the flat triangles), not limited by the gap.
+#[test]
+fn two_spheres_nearly_touching_have_the_exact_single_layer() {
+    use vesipair::stokes::exact::uniform_traction_sphere_flow;
+    let traction = Vec3::new(1.0, 0.5, -0.3);
+    let errors = |level: u32, gap: f64| {
+        let (m, g) = sphere(level);
+        let n = m.n_vertices();
+        let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
+        let targets: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
+        let tg = vesipair::mesh::geometry::Geometry::new(&m.topology, &targets);
+        let surfaces = [
+            SurfaceRef {
+                topology: &m.topology,
+                positions: &targets,
+                geometry: &tg,
+            },
+            SurfaceRef {
+                topology: &m.topology,
+                positions: &m.positions,
+                geometry: &g,
+            },
+        ];
+        let op = SingleLayer::new(&surfaces, &QuadratureOptions::default());
+        let at_targets = |nodal: &dyn Fn(usize) -> Vec3| {
+            let mut forces = vec![Vec3::zeros(); n];
+            forces.extend((0..n).map(nodal));
+            let mut u = vec![Vec3::zeros(); 2 * n];
+            op.apply(&forces, &mut u);
+            u.truncate(n);
+            u
+        };
+        let normal = max_norm(&at_targets(&|j| g.vertex_normals[j] * g.vertex_areas[j]));
+        let mesh_force = g.area / (4.0 * std::f64::consts::PI);
+        let exact: Vec<Vec3> = targets
+            .iter()
+            .map(|x| uniform_traction_sphere_flow(traction, 1.0, *x) * mesh_force)
+            .collect();
+        let u = at_targets(&|j| traction * g.vertex_areas[j]);
+        let diff: Vec<Vec3> = u.iter().zip(&exact).map(|(a, b)| a - b).collect();
+        (normal / (2.0 / 3.0), max_norm(&diff) / max_norm(&exact))
+    };
+    for gap in [0.1, 0.01] {
+        let (n3, u3) = errors(3, gap);
+        let (n4, u4) = errors(4, gap);
+        println!(
+            "gap {gap} a: S[n] {n3:.2e} (level 3), {n4:.2e} (level 4); uniform traction {u3:.2e}, {u4:.2e}; observed orders {:.2}, {:.2}",
+            (n3 / n4).log2(),
+            (u3 / u4).log2()
+        );
+        assert!(n3 < 2e-3 && u3 < 2.5e-3, "level 3: {n3:e} {u3:e}");
+        assert!(n4 < 0.7 * n3 && u4 < 0.7 * u3, "level 4: {n4:e} {u4:e}");
+    }
+}

@@ -26,6 +26,7 @@ pub mod quadrature;
 
 pub mod blake;
 mod blocks;
+pub mod exact;
 mod local;
 mod near_singular;
 mod options;
