@@ -36,7 +36,11 @@ fn remedy(p: &StepParams, stepping_close: bool) -> String {
         p.dt
     );
     if !stepping_close {
-        generic
+        match p.integrator {
+            Integrator::SemiImplicitBdf2 => generic,
+            // apart, what limits an explicit step is bending, or a near-sphere's tension
+            _ => format!("{generic}; or take the integrator \"sbdf2\" (time.integrator; relax.integrator for the relaxation), which has neither the bending nor the tension step limit of an explicit integrator"),
+        }
     } else if p.contact_dt > 0.0 && p.contact_dt < p.dt {
         format!(
             "the membranes are within {CLOSE_GAP_EDGES} mean edges, where the step is time.contact_dt: reduce it (now {:.3e}) or refine the mesh",
