@@ -28,7 +28,12 @@ const CSV: &str = "docs/results/two_spheres.csv";
 const SVG: &str = "docs/results/two_spheres.svg";
 const GAPS: [f64; 5] = [0.2, 0.1, 0.05, 0.02, 0.01];
 const LEVELS: [u32; 3] = [3, 4, 5];
-const QUANTITIES: [&str; 3] = ["normal", "uniform", "uniform_mesh_force"];
+const QUANTITIES: [&str; 4] = [
+    "normal",
+    "uniform",
+    "uniform_mesh_force",
+    "uniform_mesh_force_cross_subtraction",
+];
 
 struct Row {
     level: u32,
@@ -105,13 +110,37 @@ fn measure_all() -> Result<Vec<Row>> {
             };
             let uniform_error = error_against(1.0);
             // the exact field of the force the mesh carries, f times its area
-            let mesh_force_error = error_against(g.area / (4.0 * std::f64::consts::PI));
+            let mesh_force = g.area / (4.0 * std::f64::consts::PI);
+            let mesh_force_error = error_against(mesh_force);
+            // the same with the cross-membrane S[n] subtraction
+            let subtracted = SingleLayer::new(
+                &surfaces,
+                &QuadratureOptions {
+                    subtract_cross_normal: true,
+                    ..QuadratureOptions::default()
+                },
+            );
+            let mut forces = vec![Vec3::zeros(); n];
+            forces.extend((0..n).map(|j| traction * g.vertex_areas[j]));
+            let mut u = vec![Vec3::zeros(); 2 * n];
+            subtracted.apply(&forces, &mut u);
+            let subtracted_error = largest(
+                &mut u[..n]
+                    .iter()
+                    .zip(&exact)
+                    .map(|(u, e)| (u - e * mesh_force).norm()),
+            ) / scale;
             println!(
-                "level {level} (h = {:.4} a) gap {gap} a = {:.2} h: S[n] {normal_error:.3e}, uniform traction {uniform_error:.3e} ({mesh_force_error:.3e} against the mesh's force; {milliseconds:.0} ms an evaluation)",
+                "level {level} (h = {:.4} a) gap {gap} a = {:.2} h: S[n] {normal_error:.3e}, uniform traction {uniform_error:.3e} ({mesh_force_error:.3e} against the mesh's force, {subtracted_error:.3e} with the cross subtraction; {milliseconds:.0} ms an evaluation)",
                 g.mean_edge,
                 gap / g.mean_edge
             );
-            let errors = [normal_error, uniform_error, mesh_force_error];
+            let errors = [
+                normal_error,
+                uniform_error,
+                mesh_force_error,
+                subtracted_error,
+            ];
             for (quantity, error) in QUANTITIES.iter().zip(errors) {
                 rows.push(Row {
                     level,
@@ -165,8 +194,17 @@ fn read_rows(text: &str) -> Result<Vec<Row>> {
 /// Error against the gap on log axes, per level; S[n] solid, the uniform traction dashed.
 fn chart(rows: &[Row]) -> Chart {
     let mut series = Vec::new();
-    for quantity in ["normal", "uniform_mesh_force"] {
-        for (level, color) in [(3, "#d62728"), (4, "#1f77b4"), (5, "#2ca02c")] {
+    for quantity in [
+        "normal",
+        "uniform_mesh_force",
+        "uniform_mesh_force_cross_subtraction",
+    ] {
+        // the subtracted rule in the lighter shades of the same colours
+        let colors = match quantity {
+            "uniform_mesh_force_cross_subtraction" => ["#ff9896", "#aec7e8", "#98df8a"],
+            _ => ["#d62728", "#1f77b4", "#2ca02c"],
+        };
+        for (level, color) in LEVELS.into_iter().zip(colors) {
             let points = rows
                 .iter()
                 .filter(|r| r.level == level && r.quantity == quantity)
@@ -174,10 +212,15 @@ fn chart(rows: &[Row]) -> Chart {
                 .collect();
             let label = match quantity {
                 "normal" => format!("S[n], level {level}"),
-                _ => format!("uniform traction, level {level}"),
+                "uniform_mesh_force" => format!("uniform traction, level {level}"),
+                _ => format!("uniform, cross S[n] subtraction, level {level}"),
             };
             let s = Series::new(label, color, points).with_markers();
-            series.push(if quantity == "normal" { s } else { s.dashed() });
+            series.push(if quantity == "uniform_mesh_force" {
+                s.dashed()
+            } else {
+                s
+            });
         }
     }
     Chart {
@@ -186,7 +229,7 @@ fn chart(rows: &[Row]) -> Chart {
         y: Axis::log("largest error at the target sphere's vertices", (1e-5, 1e-2)),
         series,
         notes: vec![
-            "S[n]: exact 0, error in units of 2/3 (a unit traction's sphere speed)".into(),
+            "S[n]: exact 0, error in units of 2/3 (a unit traction's sphere speed); the cross subtraction leaves only the vertex rule's beyond the near reach".into(),
             "uniform traction: relative to the exact exterior field of the force the mesh carries (f times its area)".into(),
             "the solver's coupling: vertex rule beyond 3 mean edges, adaptive near-singular rule (ratio 2, depth 5) within".into(),
         ],

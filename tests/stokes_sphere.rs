@@ -682,7 +682,7 @@ fn the_coupling_converges_to_the_exterior_field_of_a_sphere() {
 fn two_spheres_nearly_touching_have_the_exact_single_layer() {
     use vesipair::stokes::exact::uniform_traction_sphere_flow;
     let traction = Vec3::new(1.0, 0.5, -0.3);
-    let errors = |level: u32, gap: f64| {
+    let errors = |level: u32, gap: f64, options: QuadratureOptions| {
         let (m, g) = sphere(level);
         let n = m.n_vertices();
         let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
@@ -700,7 +700,7 @@ fn two_spheres_nearly_touching_have_the_exact_single_layer() {
                 geometry: &g,
             },
         ];
-        let op = SingleLayer::new(&surfaces, &QuadratureOptions::default());
+        let op = SingleLayer::new(&surfaces, &options);
         let at_targets = |nodal: &dyn Fn(usize) -> Vec3| {
             let mut forces = vec![Vec3::zeros(); n];
             forces.extend((0..n).map(nodal));
@@ -719,9 +719,18 @@ fn two_spheres_nearly_touching_have_the_exact_single_layer() {
         let diff: Vec<Vec3> = u.iter().zip(&exact).map(|(a, b)| a - b).collect();
         (normal / (2.0 / 3.0), max_norm(&diff) / max_norm(&exact))
     };
+    let subtracted = QuadratureOptions {
+        subtract_cross_normal: true,
+        ..QuadratureOptions::default()
+    };
     for gap in [0.1, 0.01] {
-        let (n3, u3) = errors(3, gap);
-        let (n4, u4) = errors(4, gap);
+        let (n3, u3) = errors(3, gap, QuadratureOptions::default());
+        let (n4, u4) = errors(4, gap, QuadratureOptions::default());
+        // the cross-membrane subtraction leaves S[n] the vertex rule's error beyond the
+        // near reach, and halves the uniform traction's at least
+        let (s3, v3) = errors(3, gap, subtracted.clone());
+        println!("gap {gap} a, level 3 with the cross subtraction: S[n] {s3:.1e}, uniform traction {v3:.2e}");
+        assert!(s3 < 0.2 * n3 && v3 < 0.5 * u3, "{s3:e} {v3:e}");
         println!(
             "gap {gap} a: S[n] {n3:.2e} (level 3), {n4:.2e} (level 4); uniform traction {u3:.2e}, {u4:.2e}; observed orders {:.2}, {:.2}",
             (n3 / n4).log2(),

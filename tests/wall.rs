@@ -145,3 +145,39 @@ fn near_the_wall_a_sphere_pushed_towards_it_has_brenners_drag() {
         );
     }
 }
+
+/// Film drainage (examples/film_drainage.rs has gaps 0.5–0.02 a at levels 2 and 3): two
+/// level-2 ν = 1 vesicles 0.2 a apart pushed head-on. Unforced they must not move; the
+/// pinned tension's balanced normal force drives a spurious approach through the
+/// near-field rule's error, which the cross-membrane S[n] subtraction removes. The drag
+/// is then within 10 % of Brenner's (the film is under-resolved at this level).
+#[test]
+fn two_vesicles_pushed_together_drain_their_film_against_brenners_drag() {
+    use vesipair::protocol::mobility::{free_surface_drag, settled_pair_approach};
+    use vesipair::sim::StepParams;
+    use vesipair::stokes::QuadratureOptions;
+    let run = |subtract_cross_normal: bool| {
+        let quadrature = QuadratureOptions {
+            subtract_cross_normal,
+            ..StepParams::default().quadrature
+        };
+        settled_pair_approach(2, 0.2, 0.5, quadrature).expect("settles")
+    };
+    let (plain, subtracted) = (run(false), run(true));
+    let exact = free_surface_drag(1.0 + 0.5 * subtracted.gap);
+    let forced = 0.5 / (6.0 * std::f64::consts::PI * subtracted.drag);
+    println!(
+        "gap {:.4} a: unforced approach {:.2e} without, {:.2e} with the subtraction, against {forced:.2e} forced; drag {:.4} against Brenner's {exact:.4} ({:+.2} %)",
+        subtracted.gap,
+        plain.unforced,
+        subtracted.unforced,
+        subtracted.drag,
+        100.0 * (subtracted.drag / exact - 1.0)
+    );
+    assert!(plain.unforced.abs() > 5.0 * forced, "{plain:?}");
+    assert!(subtracted.unforced.abs() < 0.2 * forced, "{subtracted:?}");
+    assert!(
+        (subtracted.drag / exact - 1.0).abs() < 0.1,
+        "{subtracted:?}"
+    );
+}

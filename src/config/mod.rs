@@ -416,11 +416,10 @@ pub struct Solver {
     /// Start each tension solve from the linear extrapolation of the last two steps'
     /// tensions (fewer iterations); `false` starts from the last tension.
     pub tension_extrapolation: bool,
-    /// What `vesicle.reduced_volume` prescribes of the mesh: `flat` (its flat
-    /// triangles' ν, the default) or `relative` (ν times its icosphere's ν, so that the
-    /// excess area over the mesh's round shape is the continuum's; it reaches ν up to 1
-    /// at any level and converges with a smaller error: docs/near-sphere.md).
+    /// What `vesicle.reduced_volume` prescribes of the mesh ([`MeshReducedVolume`]).
     pub mesh_reduced_volume: MeshReducedVolume,
+    /// Subtract the `∫ G·n = 0` identity across membranes too (docs/near-contact.md).
+    pub cross_normal_subtraction: bool,
     /// Rayon threads; 0 = all cores.
     pub threads: usize,
 }
@@ -446,6 +445,7 @@ impl Default for Solver {
             preconditioner_refresh: 100,
             tension_extrapolation: true,
             mesh_reduced_volume: MeshReducedVolume::Flat,
+            cross_normal_subtraction: false,
             threads: 0,
         }
     }

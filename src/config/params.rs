@@ -69,6 +69,7 @@ pub fn step_params(scene: &Scene) -> StepParams {
                 CouplingPointsName::HatCentroid => CouplingPoints::HatCentroid,
                 CouplingPointsName::Vertex => CouplingPoints::Vertex,
             },
+            subtract_cross_normal: s.cross_normal_subtraction,
             ..Default::default()
         },
         tension: TensionOptions {
@@ -160,7 +161,8 @@ impl Scene {
     /// `[time]`, `[relax]`, `[solver]` and the constants above, serialised as JSON (floats
     /// exactly). Keys a single membrane cannot feel are left out: `time.max_steps`,
     /// `time.contact_dt` and `time.integrator` (the pair stage's), `solver.threads` (results do not depend on
-    /// it), `solver.coupling_points` and `solver.far_tolerance` (no other membrane), and
+    /// it), `solver.coupling_points`, `solver.far_tolerance` and
+    /// `solver.cross_normal_subtraction` (no other membrane), and
     /// `flow.profile`, `flow.channel_width` and `[wall]` (the relaxation is in free shear).
     /// Vesicles with identical parameters share a key.
     pub fn relax_key(&self, index: usize) -> String {
@@ -192,6 +194,7 @@ impl Scene {
                 threads: defaults.threads,
                 coupling_points: defaults.coupling_points,
                 far_tolerance: defaults.far_tolerance,
+                cross_normal_subtraction: defaults.cross_normal_subtraction,
                 ..self.solver.clone()
             },
             volume_correction: VOLUME_CORRECTION,

@@ -372,12 +372,19 @@ fn relax_key_dependencies() {
         .relax_key(0),
         key
     );
-    assert_ne!(with(&["time.integrator=euler"]).relax_key(0), key);
-    let semi = with(&["time.integrator=sbdf2"]).relax_key(0);
-    assert_ne!(semi, key);
+    // the relaxation has its own integrator (sbdf2 by default): the pair stage's does not
+    // enter its key, its own and the implicit solve's tolerance do
+    assert_eq!(with(&["time.integrator=euler"]).relax_key(0), key);
+    assert_ne!(with(&["relax.integrator=ab2"]).relax_key(0), key);
+    assert_ne!(with(&["solver.implicit_tolerance=1e-6"]).relax_key(0), key);
+    assert_ne!(with(&["time.tolerance=1e-4"]).relax_key(0), key);
     assert_ne!(
-        with(&["time.integrator=sbdf2", "solver.implicit_tolerance=1e-6"]).relax_key(0),
-        semi
+        with(&["solver.mesh_reduced_volume=\"relative\""]).relax_key(0),
+        key
+    );
+    assert_eq!(
+        with(&["solver.cross_normal_subtraction=true"]).relax_key(0),
+        key
     );
     // the close-passage step does not enter a one-vesicle relaxation
     assert_eq!(with(&["time.contact_dt=1e-4"]).relax_key(0), key);

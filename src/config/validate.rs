@@ -394,7 +394,7 @@ fn validate_vesicle(
             return Err(invalid(
                 &format!("{prefix}.reduced_volume"),
                 v.reduced_volume.to_string(),
-                &format!("(0, {round:.5}] at mesh level {}, the flat triangles of whose icosphere have ν = {round:.5}; set solver.mesh_reduced_volume = \"relative\" (the excess area over the mesh's own round shape is then the continuum's) or a finer vesicle.mesh_level", v.mesh_level),
+                &format!("(0, {round:.5}] at mesh level {}: the ν of that level's icosphere, about the most its flat triangles can enclose; set solver.mesh_reduced_volume = \"relative\" (the mesh's excess area over its own round shape is then the continuum's) or a finer vesicle.mesh_level", v.mesh_level),
             ));
         }
     }

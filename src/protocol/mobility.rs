@@ -8,6 +8,7 @@ use crate::membrane::tension::TensionOptions;
 use crate::membrane::Vesicle;
 use crate::mesh::{icosphere, MeshError, Vec3};
 use crate::sim::{Integrator, SimError, Simulation, State, StepParams};
+use crate::stokes::QuadratureOptions;
 use crate::wall::Wall;
 
 /// Pinned isotropic tension of the settled sphere (κ/a²).
@@ -58,23 +59,8 @@ pub fn settled_sphere_mobility(
         },
         None => ImposedFlow::Shear { capillary: 0.0 },
     };
-    let params = StepParams {
-        flow,
-        dt: SPHERE_DT,
-        tension: TensionOptions {
-            pin_mean: true,
-            tolerance: 1e-10,
-            max_iterations: 400,
-            ..Default::default()
-        },
-        contact_range: 0.0,
-        integrator: Integrator::SemiImplicitBdf2,
-        body_forces: vec![force],
-        ..StepParams::default()
-    };
-    let mut v = Vesicle::new(icosphere(level)?);
-    v.tension = vec![SPHERE_TENSION; v.mesh.n_vertices()];
-    let state = State::initial(vec![v]);
+    let params = settling_params(flow, vec![force], StepParams::default().quadrature);
+    let state = State::initial(vec![pinned_sphere(level, Vec3::zeros())?]);
     let mut sim = Simulation::new(state, params);
     for _ in 1..SETTLE_STEPS {
         sim.step()?;
@@ -115,6 +101,136 @@ fn brenner_term(n: f64, alpha: f64) -> f64 {
     n * (n + 1.0) / ((2.0 * n - 1.0) * (2.0 * n + 3.0)) * (num / den - 1.0)
 }
 
+/// The settling runs' steps: SBDF2 at [`SPHERE_DT`] in `flow`, the mean tension
+/// pinned, the contact repulsion off, `body_forces` per membrane.
+fn settling_params(
+    flow: ImposedFlow,
+    body_forces: Vec<Vec3>,
+    quadrature: QuadratureOptions,
+) -> StepParams {
+    StepParams {
+        flow,
+        quadrature,
+        dt: SPHERE_DT,
+        tension: TensionOptions {
+            pin_mean: true,
+            tolerance: 1e-10,
+            max_iterations: 400,
+            ..Default::default()
+        },
+        contact_range: 0.0,
+        integrator: Integrator::SemiImplicitBdf2,
+        body_forces,
+        ..StepParams::default()
+    }
+}
+
+/// A level-`level` unit icosphere centred at `centre`, its tension at [`SPHERE_TENSION`].
+fn pinned_sphere(level: u32, centre: Vec3) -> Result<Vesicle, MeshError> {
+    let mut v = Vesicle::new(icosphere(level)?);
+    v.translate(centre);
+    v.tension = vec![SPHERE_TENSION; v.mesh.n_vertices()];
+    Ok(v)
+}
+
+/// What a settled head-on approach of two ν = 1 vesicles measured.
+#[derive(Debug, Clone, Copy)]
+pub struct Approach {
+    /// Gap between the two spheres' centroids less two radii (a), when measured.
+    pub gap: f64,
+    /// The drag factor `F/(6πηaU)`, with `F` the force on each and `U` half the relative
+    /// approach velocity it adds (κ/(η a²)), the run with the forces less the run without.
+    pub drag: f64,
+    /// Half the relative approach velocity of the run without forces (κ/(η a²)), exactly
+    /// 0: the flow the pinned tension's exactly balanced normal force makes across the
+    /// gap through the discretisation's error.
+    pub unforced: f64,
+}
+
+/// Two level-`level` unit icospheres (ν = 1 vesicles) a `gap` apart along x, pushed
+/// head-on by equal and opposite uniform tractions of total force `force` (κ/a, > 0),
+/// with the contact repulsion off and the quadrature `quadrature`, each measured after [`SETTLE_STEPS`] SBDF2 steps as
+/// [`settled_sphere_mobility`] settles one, and the same two without the forces. By
+/// symmetry each moves as a sphere towards a free surface, Brenner's
+/// [`free_surface_drag`]. The unforced run separates the pinned tension's spurious flow
+/// (at [`SPHERE_TENSION`], a normal force of 200 κ/a³ whose single layer vanishes only
+/// in the exact problem) from the response to the forces, by linearity.
+pub fn settled_pair_approach(
+    level: u32,
+    gap: f64,
+    force: f64,
+    quadrature: QuadratureOptions,
+) -> Result<Approach, MobilityError> {
+    let forced = approach_velocity(level, gap, force, quadrature.clone())?;
+    let unforced = approach_velocity(level, gap, 0.0, quadrature)?;
+    Ok(Approach {
+        gap: forced.0,
+        drag: force / (6.0 * std::f64::consts::PI * (forced.1 - unforced.1)),
+        unforced: unforced.1,
+    })
+}
+
+/// The gap (a) and half the relative approach velocity (κ/(η a²)) of two settled
+/// spheres pushed together by `force` each.
+fn approach_velocity(
+    level: u32,
+    gap: f64,
+    force: f64,
+    quadrature: QuadratureOptions,
+) -> Result<(f64, f64), MobilityError> {
+    let push = Vec3::new(force, 0.0, 0.0);
+    let still = ImposedFlow::Shear { capillary: 0.0 };
+    let params = settling_params(still, vec![push, -push], quadrature);
+    let half = Vec3::new(1.0 + 0.5 * gap, 0.0, 0.0);
+    let state = State::initial(vec![
+        pinned_sphere(level, -half)?,
+        pinned_sphere(level, half)?,
+    ]);
+    let mut sim = Simulation::new(state, params);
+    for _ in 1..SETTLE_STEPS {
+        sim.step()?;
+    }
+    let geoms: Vec<_> = sim.state.vesicles.iter().map(|v| v.geometry()).collect();
+    let report = sim.step()?;
+    let mean = |k: usize| {
+        report.velocities[k]
+            .iter()
+            .zip(&geoms[k].vertex_areas)
+            .map(|(u, a)| u * *a)
+            .sum::<Vec3>()
+            / geoms[k].area
+    };
+    let gap = (geoms[1].centroid - geoms[0].centroid).norm() - 2.0;
+    Ok((gap, 0.5 * (mean(0).x - mean(1).x)))
+}
+
+/// Brenner's (1961) exact drag factor `F/(6πηaU)` of a rigid sphere moving towards a
+/// plane free surface (no shear stress), its centre `h` (in units of its radius) from it:
+/// by symmetry, either of two equal spheres pushed head-on with equal and opposite
+/// forces, `2h` apart. With `cosh α = h/a`,
+/// `λ = (4/3) sinh α Σₙ n(n+1)/((2n−1)(2n+3)) [(4 cosh²(n+½)α + (2n+1)² sinh²α) /
+/// (2 sinh(2n+1)α − (2n+1) sinh 2α) − 1]`; `λ → 1 + (3/4) a/h` far away, and
+/// `λ → a/(4δ)` at a small gap `δ = h − a` (the lubrication force `(3π/2)ηa²V/g` of the
+/// relative velocity `V = 2U` across the gap `g = 2δ`).
+pub fn free_surface_drag(h: f64) -> f64 {
+    let alpha = h.acosh();
+    let sum: f64 = (1..4000)
+        .map(|n| free_surface_term(f64::from(n), alpha))
+        .sum();
+    4.0 / 3.0 * alpha.sinh() * sum
+}
+
+/// The free-surface series' term with numerator and denominator divided by `e^{kα}`,
+/// `k = 2n + 1`.
+fn free_surface_term(n: f64, alpha: f64) -> f64 {
+    let k = 2.0 * n + 1.0;
+    let e = |x: f64| (x * alpha).exp();
+    // 4 cosh²(kα/2) e^{−kα}, (k sinh α)² e^{−kα}, 2 sinh(kα) e^{−kα}, (k sinh 2α) e^{−kα}
+    let num = (1.0 + e(-k)).powi(2) + k * k * (e(1.0 - k / 2.0) - e(-1.0 - k / 2.0)).powi(2) / 4.0;
+    let den = (1.0 - e(-2.0 * k)) - k * (e(2.0 - k) - e(-2.0 - k)) / 2.0;
+    n * (n + 1.0) / ((2.0 * n - 1.0) * (2.0 * n + 3.0)) * (num / den - 1.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -137,5 +253,27 @@ mod tests {
         // far away: 1 + (9/8) a/h + O((a/h)²)
         let h = 1e3;
         assert!(((brenner_drag(h) - 1.0) * h - 9.0 / 8.0).abs() < 2e-3);
+    }
+
+    /// The free-surface series between its two limits: `1 + (3/4) a/h` far away (the
+    /// other sphere's Stokeslet), `a/(4δ)` at small gaps δ (lubrication), and above 1.
+    #[test]
+    fn the_free_surface_series_has_the_far_and_lubrication_limits() {
+        let h = 1e3;
+        let far = (free_surface_drag(h) - 1.0) * h;
+        let lubrication: Vec<f64> = [1e-2, 1e-3, 1e-4]
+            .iter()
+            .map(|&d| free_surface_drag(1.0 + d) * 4.0 * d)
+            .collect();
+        println!("far: (λ − 1) h/a = {far:.5} (3/4); near: 4δλ/a = {lubrication:.4?} at δ = 1e-2, 1e-3, 1e-4 (→ 1)");
+        assert!((far - 0.75).abs() < 2e-3, "{far}");
+        // the next term of the lubrication expansion is logarithmic: (a/δ)·O(1/ln(a/δ))⁻¹
+        assert!(lubrication
+            .windows(2)
+            .all(|w| (w[1] - 1.0).abs() < (w[0] - 1.0).abs()));
+        assert!((lubrication[2] - 1.0).abs() < 0.05, "{lubrication:?}");
+        for h in [1.01, 1.1, 1.5, 2.0, 4.0] {
+            assert!(free_surface_drag(h) > 1.0 && free_surface_drag(h) < brenner_drag(h));
+        }
     }
 }

@@ -26,6 +26,12 @@ pub struct QuadratureOptions {
     pub subdivision_ratio: f64,
     /// Subtract `(f_i·n_i) S_h[n]_i` (the `∫ G·n = 0` identity).
     pub subtract_normal: bool,
+    /// The same identity across membranes: at a target within the near-singular reach of
+    /// another membrane, subtract `c S_h^{other}[n]_i`, with `c` the normal traction of
+    /// that membrane's nearest vertex ([`SingleLayer::apply`]). Removes the flow that a
+    /// uniform tension's exactly balanced normal force makes across a small gap through
+    /// the near-field rule's error (docs/near-contact.md).
+    pub subtract_cross_normal: bool,
     /// Arithmetic of the vertex-rule point sum in [`SingleLayer::apply`] (the sparse
     /// corrections are always `f64`).
     pub precision: SumPrecision,
@@ -69,6 +75,7 @@ impl Default for QuadratureOptions {
             max_subdivision: 5,
             subdivision_ratio: 2.0,
             subtract_normal: true,
+            subtract_cross_normal: false,
             precision: SumPrecision::F64,
             coupling_points: CouplingPoints::Vertex,
         }

@@ -4,7 +4,7 @@
 //! velocities κ/(η a²)).
 
 use super::blake::add_image_sum;
-use super::blocks::{Block, Blocks};
+use super::blocks::{stokeslet, Block, Blocks};
 #[cfg(doc)]
 use super::far;
 use super::far::Hierarchy;
@@ -31,6 +31,9 @@ pub struct SingleLayer<'q> {
     pub(super) own: Vec<Cow<'q, SelfQuadrature>>,
     /// Near-singular corrections from other surfaces (global indices).
     cross_blocks: Blocks,
+    /// Per target near another membrane: that membrane's vertex nearest to it (global)
+    /// and `S_h^{other}[n A]` there, for the cross subtraction (empty when it is off).
+    cross_normal: Vec<Vec<(usize, Vec3)>>,
     /// `S_h[n A]_i` over the own surface; zero if the subtraction is off.
     pub(super) normal_residual: Vec<Vec3>,
     pub(super) subtract: bool,
@@ -180,7 +183,14 @@ impl<'q> SingleLayer<'q> {
                 }
             }
         }
+        let cross_normal = if options.subtract_cross_normal {
+            let sources: Vec<&[Vec3]> = (0..surfaces.len()).map(source_of).collect();
+            cross_normal_residuals(surfaces, &offsets, &cross_blocks, &sources)
+        } else {
+            Vec::new()
+        };
         Self {
+            cross_normal,
             offsets,
             points: Soa::from_vec3(&all_pos),
             normals,
@@ -384,8 +394,19 @@ impl<'q> SingleLayer<'q> {
                 });
         }
         self.subtract_normal(forces, out);
+        self.subtract_cross_normal(forces, out);
         if let Some(images) = &self.wall {
             self.add_wall_images(images, forces, out);
+        }
+    }
+
+    /// `u_i −= S_h^{other}[n A]_i (f_j·n_j / A_j)`, `j` the other membrane's vertex
+    /// nearest to target `i`: the cross-membrane form of [`Self::subtract_normal`].
+    fn subtract_cross_normal(&self, forces: &[Vec3], out: &mut [Vec3]) {
+        for (o, entries) in out.iter_mut().zip(&self.cross_normal) {
+            for (j, residual) in entries {
+                *o -= residual * (forces[*j].dot(&self.normals[*j]) / self.areas[*j]);
+            }
         }
     }
 
@@ -397,4 +418,56 @@ impl<'q> SingleLayer<'q> {
             *o -= self.normal_residual[i] * (forces[i].dot(&self.normals[i]) / self.areas[i]);
         }
     }
+}
+
+/// For every target with near-singular corrections from another membrane `t`: `t`'s
+/// vertex nearest to it (global index) and `S_h^t[n A]` at it, by the rule the operator
+/// applies (the point sum over `t`'s coupling sources plus the corrections), which the
+/// exact `∫ G·n dA = 0` makes a pure error.
+fn cross_normal_residuals(
+    surfaces: &[SurfaceRef],
+    offsets: &[usize],
+    cross_blocks: &Blocks,
+    sources: &[&[Vec3]],
+) -> Vec<Vec<(usize, Vec3)>> {
+    let total = offsets.last().copied().unwrap_or(0);
+    let surface_of = |j: usize| offsets.partition_point(|&o| o <= j) - 1;
+    let normal_force = |t: usize, k: usize| {
+        surfaces[t].geometry.vertex_normals[k] * surfaces[t].geometry.vertex_areas[k]
+    };
+    let positions: Vec<Vec3> = surfaces
+        .iter()
+        .flat_map(|s| s.positions.iter().copied())
+        .collect();
+    (0..total)
+        .into_par_iter()
+        .map(|i| {
+            let mut near: Vec<usize> = cross_blocks[i]
+                .iter()
+                .map(|(j, _)| surface_of(*j))
+                .collect();
+            near.sort_unstable();
+            near.dedup();
+            near.into_iter()
+                .map(|t| {
+                    let x = positions[i];
+                    let points = sources[t];
+                    let mut residual: Vec3 = points
+                        .iter()
+                        .enumerate()
+                        .map(|(k, y)| stokeslet(x - y) * normal_force(t, k))
+                        .sum();
+                    let mut nearest = (f64::INFINITY, offsets[t]);
+                    for (j, b) in cross_blocks[i].iter().filter(|(j, _)| surface_of(*j) == t) {
+                        residual += b * normal_force(t, j - offsets[t]);
+                        let d = (positions[*j] - x).norm();
+                        if d < nearest.0 {
+                            nearest = (d, *j);
+                        }
+                    }
+                    (nearest.1, residual)
+                })
+                .collect()
+        })
+        .collect()
 }

@@ -1,0 +1,184 @@
+//! Film drainage, a close passage's known answer (issue 18): two ν = 1 vesicles pushed
+//! head-on by equal and opposite forces approach as two rigid spheres do. Their drag
+//! factor `F/(6πηaU)` (U: half the approach velocity) against Brenner's exact series
+//! for a sphere towards a free surface (the pair's symmetry plane), at gaps 0.5 to
+//! 0.02 a and levels 2 and 3, with the contact repulsion off, without and with the
+//! cross-membrane `S[n]` subtraction (`solver.cross_normal_subtraction`). The same pair without the
+//! forces gives the spurious approach velocity of the pinned tension (exactly 0), which
+//! the drag factor is corrected for by linearity. Writes
+//! `docs/results/film_drainage.csv` and `docs/results/film_drainage.svg`.
+//!
+//! `cargo run --release --example film_drainage` (about 10 min on 2 cores);
+//! `-- --replot` redraws the chart from the CSV.
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::time::Instant;
+use vesipair::plot::{Axis, Chart, Series};
+use vesipair::protocol::mobility::{free_surface_drag, settled_pair_approach};
+use vesipair::sim::StepParams;
+use vesipair::stokes::QuadratureOptions;
+
+const CSV: &str = "docs/results/film_drainage.csv";
+const SVG: &str = "docs/results/film_drainage.svg";
+const GAPS: [f64; 6] = [0.5, 0.2, 0.1, 0.05, 0.03, 0.02];
+const LEVELS: [u32; 2] = [2, 3];
+/// Force on each vesicle (κ/a): small enough that the gap closes by at most a few per
+/// cent while the shapes settle.
+const FORCE: f64 = 0.5;
+
+struct Row {
+    level: u32,
+    /// `solver.cross_normal_subtraction`.
+    subtraction: bool,
+    start_gap: f64,
+    gap: f64,
+    drag: f64,
+    exact: f64,
+    /// Half the approach velocity without the forces (κ/(η a²)), exactly 0.
+    unforced: f64,
+    seconds: f64,
+}
+
+fn main() -> Result<()> {
+    let rows = if std::env::args().any(|a| a == "--replot") {
+        read_rows(&std::fs::read_to_string(CSV).with_context(|| format!("reading {CSV}"))?)?
+    } else {
+        let rows = measure_all()?;
+        std::fs::write(CSV, to_csv(&rows)?)?;
+        rows
+    };
+    std::fs::write(SVG, chart(&rows).to_svg())?;
+    println!("wrote {CSV} and {SVG}");
+    Ok(())
+}
+
+fn measure_all() -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
+    for subtraction in [false, true] {
+        let quadrature = QuadratureOptions {
+            subtract_cross_normal: subtraction,
+            ..StepParams::default().quadrature
+        };
+        rows.extend(measure_rule(quadrature)?);
+    }
+    Ok(rows)
+}
+
+fn measure_rule(quadrature: QuadratureOptions) -> Result<Vec<Row>> {
+    let subtraction = quadrature.subtract_cross_normal;
+    let mut rows = Vec::new();
+    for level in LEVELS {
+        for start_gap in GAPS {
+            let start = Instant::now();
+            let a = match settled_pair_approach(level, start_gap, FORCE, quadrature.clone()) {
+                Ok(a) => a,
+                // the unforced drift can close a small gap while the shapes settle
+                Err(e) => {
+                    println!(
+                        "subtraction {subtraction}, level {level} gap {start_gap}: failed, {e}"
+                    );
+                    continue;
+                }
+            };
+            let exact = free_surface_drag(1.0 + 0.5 * a.gap);
+            let row = Row {
+                level,
+                subtraction,
+                start_gap,
+                gap: a.gap,
+                drag: a.drag,
+                exact,
+                unforced: a.unforced,
+                seconds: start.elapsed().as_secs_f64(),
+            };
+            println!(
+                "subtraction {subtraction}, level {level} gap {start_gap} → {:.5} a: drag {:.5}, Brenner {exact:.5}, error {:+.2} %, unforced approach {:.2e} against {:.2e} forced ({:.0} s)",
+                row.gap,
+                row.drag,
+                100.0 * (row.drag / exact - 1.0),
+                row.unforced,
+                FORCE / (6.0 * std::f64::consts::PI * row.drag),
+                row.seconds
+            );
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+fn to_csv(rows: &[Row]) -> Result<String> {
+    let mut out =
+        String::from("level,cross_normal_subtraction,start_gap,gap,drag,brenner,relative_error,unforced_velocity,seconds\n");
+    for r in rows {
+        writeln!(
+            out,
+            "{},{},{},{:.6},{:.6},{:.6},{:.5},{:.4e},{:.1}",
+            r.level,
+            r.subtraction,
+            r.start_gap,
+            r.gap,
+            r.drag,
+            r.exact,
+            r.drag / r.exact - 1.0,
+            r.unforced,
+            r.seconds
+        )?;
+    }
+    Ok(out)
+}
+
+fn read_rows(text: &str) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        anyhow::ensure!(f.len() == 9, "{CSV} line {}: 9 fields expected", k + 1);
+        let num = |i: usize| -> Result<f64> {
+            f[i].parse()
+                .with_context(|| format!("{CSV} line {}: field {}", k + 1, i + 1))
+        };
+        rows.push(Row {
+            level: f[0]
+                .parse()
+                .with_context(|| format!("{CSV} line {}: level", k + 1))?,
+            subtraction: f[1] == "true",
+            start_gap: num(2)?,
+            gap: num(3)?,
+            drag: num(4)?,
+            exact: num(5)?,
+            unforced: num(7)?,
+            seconds: num(8)?,
+        });
+    }
+    Ok(rows)
+}
+
+/// |drag / Brenner − 1| against the gap, log axes, per level.
+fn chart(rows: &[Row]) -> Chart {
+    let mut series = Vec::new();
+    for subtraction in [false, true] {
+        for (level, color) in [(2, "#2ca02c"), (3, "#d62728")] {
+            let points = rows
+                .iter()
+                .filter(|r| r.level == level && r.subtraction == subtraction)
+                .map(|r| (r.gap, (r.drag / r.exact - 1.0).abs().max(1e-16)))
+                .collect();
+            let label = match subtraction {
+                false => format!("level {level}"),
+                true => format!("level {level}, cross S[n] subtraction"),
+            };
+            let s = Series::new(label, color, points).with_markers();
+            series.push(if subtraction { s } else { s.dashed() });
+        }
+    }
+    Chart {
+        title: "Film drainage: two ν = 1 vesicles pushed head-on, against Brenner's exact drag".into(),
+        x: Axis::log("gap between the vesicles g (a)", (0.015, 0.6)),
+        y: Axis::log("|drag factor / Brenner's − 1|", (1e-3, 1.0)),
+        series,
+        notes: vec![
+            "the drag factor F/(6πηaU), U half the approach velocity; Brenner's series for a sphere towards a free surface".into(),
+            "isotropic tension pinned at 100 κ/a², 200 SBDF2 steps of 1e-3, contact repulsion off".into(),
+            "U is the forced run's less the unforced run's: the pinned tension alone drives a spurious approach".into(),
+        ],
+    }
+}
