@@ -9,6 +9,7 @@
 //! `docs/results/film_drainage.csv` and `docs/results/film_drainage.svg`.
 //!
 //! `cargo run --release --example film_drainage` (about 10 min on 2 cores);
+//! `-- --add-level 4 0.2,0.1,0.05` adds level 4 with the subtraction at those gaps;
 //! `-- --replot` redraws the chart from the CSV.
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
@@ -40,35 +41,55 @@ struct Row {
 }
 
 fn main() -> Result<()> {
-    let rows = if std::env::args().any(|a| a == "--replot") {
-        read_rows(&std::fs::read_to_string(CSV).with_context(|| format!("reading {CSV}"))?)?
-    } else {
-        let rows = measure_all()?;
-        std::fs::write(CSV, to_csv(&rows)?)?;
-        rows
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let read = || -> Result<Vec<Row>> {
+        read_rows(&std::fs::read_to_string(CSV).with_context(|| format!("reading {CSV}"))?)
+    };
+    let rows = match args.first().map(String::as_str) {
+        Some("--replot") => read()?,
+        // `--add-level L G,G,...`: measure level L (with the subtraction only) at the given
+        // gaps, and add the rows to those already in the CSV
+        Some("--add-level") => {
+            let (Some(level), Some(gaps)) = (args.get(1), args.get(2)) else {
+                anyhow::bail!("usage: film_drainage --add-level LEVEL GAP,GAP,...");
+            };
+            let level: u32 = level.parse().context("--add-level: the level")?;
+            let gaps: Vec<f64> = gaps
+                .split(',')
+                .map(|g| g.parse().context("--add-level: a gap"))
+                .collect::<Result<_>>()?;
+            let mut rows = read()?;
+            rows.retain(|r| r.level != level);
+            rows.extend(measure_rule(quadrature(true), &[level], &gaps)?);
+            std::fs::write(CSV, to_csv(&rows)?)?;
+            rows
+        }
+        Some(other) => anyhow::bail!("unknown argument {other}: --replot or --add-level"),
+        None => {
+            let mut rows = measure_rule(quadrature(false), &LEVELS, &GAPS)?;
+            rows.extend(measure_rule(quadrature(true), &LEVELS, &GAPS)?);
+            std::fs::write(CSV, to_csv(&rows)?)?;
+            rows
+        }
     };
     std::fs::write(SVG, chart(&rows).to_svg())?;
     println!("wrote {CSV} and {SVG}");
     Ok(())
 }
 
-fn measure_all() -> Result<Vec<Row>> {
-    let mut rows = Vec::new();
-    for subtraction in [false, true] {
-        let quadrature = QuadratureOptions {
-            subtract_cross_normal: subtraction,
-            ..StepParams::default().quadrature
-        };
-        rows.extend(measure_rule(quadrature)?);
+/// The scene's default quadrature, with or without the cross-membrane subtraction.
+fn quadrature(subtract_cross_normal: bool) -> QuadratureOptions {
+    QuadratureOptions {
+        subtract_cross_normal,
+        ..StepParams::default().quadrature
     }
-    Ok(rows)
 }
 
-fn measure_rule(quadrature: QuadratureOptions) -> Result<Vec<Row>> {
+fn measure_rule(quadrature: QuadratureOptions, levels: &[u32], gaps: &[f64]) -> Result<Vec<Row>> {
     let subtraction = quadrature.subtract_cross_normal;
     let mut rows = Vec::new();
-    for level in LEVELS {
-        for start_gap in GAPS {
+    for &level in levels {
+        for &start_gap in gaps {
             let start = Instant::now();
             let a = match settled_pair_approach(level, start_gap, FORCE, quadrature.clone()) {
                 Ok(a) => a,
@@ -156,12 +177,15 @@ fn read_rows(text: &str) -> Result<Vec<Row>> {
 fn chart(rows: &[Row]) -> Chart {
     let mut series = Vec::new();
     for subtraction in [false, true] {
-        for (level, color) in [(2, "#2ca02c"), (3, "#d62728")] {
-            let points = rows
+        for (level, color) in [(2, "#2ca02c"), (3, "#d62728"), (4, "#1f77b4")] {
+            let points: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| r.level == level && r.subtraction == subtraction)
                 .map(|r| (r.gap, (r.drag / r.exact - 1.0).abs().max(1e-16)))
                 .collect();
+            if points.is_empty() {
+                continue;
+            }
             let label = match subtraction {
                 false => format!("level {level}"),
                 true => format!("level {level}, cross S[n] subtraction"),
