@@ -25,6 +25,7 @@
 //! computed by one thread, in a fixed source order with a fixed horizontal reduction, so
 //! results are bitwise independent of the number of threads.
 
+use crate::mesh::Vec3;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::sync::OnceLock;
@@ -150,6 +151,22 @@ pub fn best_path() -> KernelPath {
             KernelPath::Portable
         }
     })
+}
+
+/// The point rule's velocity `Σ_j G(x − y_j) F_j` at one target from forces on a few
+/// sources (`support`: index into `sources`, force κ/a), skipping a source at the
+/// target; κ/(η a²).
+pub fn stokeslet_sum_sparse(x: Vec3, sources: &[Vec3], support: &[(usize, Vec3)]) -> Vec3 {
+    let mut v = Vec3::zeros();
+    for &(j, f) in support {
+        let r = x - sources[j];
+        let r2 = r.norm_squared();
+        if r2 > 0.0 {
+            let inv = 1.0 / r2.sqrt();
+            v += (f + r * (r.dot(&f) * inv * inv)) * inv;
+        }
+    }
+    v * PREFACTOR
 }
 
 /// Stokeslet sum `u_i = (1/8π) Σ_j [F_j/r + (r·F_j) r/r³]` over all targets, with the

@@ -103,12 +103,13 @@ pub(super) fn own_near_blocks(
     out
 }
 
-/// How far [`adaptive_face`] refines: at most `depth` halvings, until a sub-triangle is
-/// `ratio` times its size away from the target.
+/// How [`adaptive_face`] refines: at most `depth` halvings, until a sub-triangle is
+/// `ratio` times its size away from the target; over curved patches or flat triangles.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Subdivision {
     depth: u32,
     ratio: f64,
+    curved: bool,
 }
 
 impl Subdivision {
@@ -116,14 +117,16 @@ impl Subdivision {
         Self {
             depth: options.max_subdivision,
             ratio: options.subdivision_ratio,
+            curved: options.curved_near_field,
         }
     }
 }
 
 /// Adds to `out` the near-singular correction of triangle `f` of `surf` for a target at
 /// `x`, if the triangle is within `reach`; returns whether it was. The triangle is
-/// integrated by [`adaptive_face`] (refined as `refine` says), the point rule's share of
-/// it (a third of its area at each corner's `point_sources` entry) subtracted.
+/// integrated by [`adaptive_face`] (refined as `refine` says) over the flat triangle or
+/// its [`Patch::curved`] surface, and the point rule's share of it
+/// (a third of its area at each corner's `point_sources` entry) subtracted.
 fn face_block(
     x: Vec3,
     surf: &SurfaceRef,
@@ -147,10 +150,15 @@ fn face_block(
     if d > reach {
         return false;
     }
+    let patch = if refine.curved {
+        Patch::curved(c, face.map(|v| surf.geometry.vertex_normals[v]))
+    } else {
+        Patch::flat(c)
+    };
     let af = surf.geometry.face_areas[f];
     let mut w = [Matrix3::zeros(); 3];
     let corners = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    adaptive_face(x, &c, corners, 1.0, refine.depth, refine.ratio, &mut w);
+    adaptive_face(x, &patch, corners, 1.0, refine.depth, refine.ratio, &mut w);
     let mut blocks = Vec::with_capacity(3);
     for v in 0..3 {
         blocks.push((
@@ -163,23 +171,73 @@ fn face_block(
     true
 }
 
-/// `w_v += ∫_T G(x − y) φ_v(y) dA / A_face` over the sub-triangle `T` of the face with
-/// corners `c`, given by the barycentric coordinates of its corners (`fraction` of the
+/// The surface a triangle's near-singular rule integrates over, as a map from
+/// barycentric coordinates `b`: `y(b) = Σ b_k c_k + 4 (b₀b₁ s₀₁ + b₁b₂ s₁₂ + b₂b₀ s₂₀)`,
+/// the corners `c_k` and each edge's sag `s_ij` (zero for the flat triangle).
+struct Patch {
+    corners: [Vec3; 3],
+    /// Sags of the edges 01, 12, 20 (a).
+    sags: [Vec3; 3],
+}
+
+impl Patch {
+    /// The flat triangle.
+    fn flat(corners: [Vec3; 3]) -> Self {
+        Self {
+            corners,
+            sags: [Vec3::zeros(); 3],
+        }
+    }
+
+    /// The quadratic (six-node) patch through the corners whose edge midpoints sit on the
+    /// circular arcs the corners' unit normals `n` imply: an edge of chord `e = c_j − c_i`
+    /// bows out by `s_ij = (e · (n_j − n_i)/8) n̂_ij` (`n̂_ij` the normalised mean normal),
+    /// `L²/8R` on a sphere of radius R; neighbouring patches share their edges. With
+    /// exact normals the flat triangle's O(h²) sag below the surface becomes O(h⁴); with a
+    /// mesh's vertex normals their own error limits it (on a level-3 icosphere, 10 times
+    /// less than the flat sag).
+    fn curved(corners: [Vec3; 3], normals: [Vec3; 3]) -> Self {
+        let sag = |i: usize, j: usize| {
+            let mean = normals[i] + normals[j];
+            let bow = (corners[j] - corners[i]).dot(&(normals[j] - normals[i])) / 8.0;
+            mean.try_normalize(1e-12).map_or(Vec3::zeros(), |m| m * bow)
+        };
+        Self {
+            corners,
+            sags: [sag(0, 1), sag(1, 2), sag(2, 0)],
+        }
+    }
+
+    /// The point at barycentric coordinates `b`.
+    fn point(&self, b: &[f64; 3]) -> Vec3 {
+        let c = &self.corners;
+        let s = &self.sags;
+        c[0] * b[0]
+            + c[1] * b[1]
+            + c[2] * b[2]
+            + (s[0] * (b[0] * b[1]) + s[1] * (b[1] * b[2]) + s[2] * (b[2] * b[0])) * 4.0
+    }
+}
+
+/// `w_v += ∫_T G(x − y) φ_v(y) dA / A_face` over the sub-triangle `T` of the face's
+/// `patch`, given by the barycentric coordinates of its corners (`fraction` of the
 /// face's area; `φ_v` the face's linear hat functions). A sub-triangle is split in four
 /// until its distance from `x` is at least `ratio` times its size (centroid to farthest
 /// corner) or `depth` halvings are used up, and is then integrated by the degree-2
 /// three-point rule: the refinement concentrates where the target is, O(log(size/d))
-/// levels of a few sub-triangles each instead of a uniform `4^level` grid.
+/// levels of a few sub-triangles each instead of a uniform `4^level` grid. On a curved
+/// patch the weights are the flat triangle's (its area element is the flat one to
+/// O(h²)), so that the patch carries the same nodal forces as the point rule.
 fn adaptive_face(
     x: Vec3,
-    c: &[Vec3; 3],
+    patch: &Patch,
     corners: [[f64; 3]; 3],
     fraction: f64,
     depth: u32,
     ratio: f64,
     w: &mut [Matrix3<f64>; 3],
 ) {
-    let point = |b: &[f64; 3]| c[0] * b[0] + c[1] * b[1] + c[2] * b[2];
+    let point = |b: &[f64; 3]| patch.point(b);
     let p = corners.map(|b| point(&b));
     let m = (p[0] + p[1] + p[2]) / 3.0;
     let size = (p[0] - m)
@@ -213,6 +271,48 @@ fn adaptive_face(
         [m20, m12, corners[2]],
         [m01, m12, m20],
     ] {
-        adaptive_face(x, c, sub, quarter, depth - 1, ratio, w);
+        adaptive_face(x, patch, sub, quarter, depth - 1, ratio, w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Patch;
+    use crate::mesh::geometry::Geometry;
+    use crate::mesh::icosphere;
+
+    /// Largest distance from the unit sphere of the flat triangles and of the curved
+    /// patches (from the mesh's vertex normals) at their edge midpoints and centroids.
+    fn sag(level: u32) -> (f64, f64) {
+        let mesh = icosphere(level).expect("icosphere");
+        let g = Geometry::new(&mesh.topology, &mesh.positions);
+        let (mut flat, mut curved) = (0.0f64, 0.0f64);
+        let probes = [[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [1.0 / 3.0; 3]];
+        for face in &mesh.topology.faces {
+            let c = face.map(|v| mesh.positions[v]);
+            let n = face.map(|v| g.vertex_normals[v]);
+            for b in &probes {
+                flat = flat.max((Patch::flat(c).point(b).norm() - 1.0).abs());
+                curved = curved.max((Patch::curved(c, n).point(b).norm() - 1.0).abs());
+            }
+        }
+        (flat, curved)
+    }
+
+    #[test]
+    fn curved_patches_follow_the_sphere_where_flat_triangles_sag() {
+        let (f2, c2) = sag(2);
+        let (f3, c3) = sag(3);
+        let (flat_order, curved_order) = ((f2 / f3).log2(), (c2 / c3).log2());
+        println!(
+            "largest distance from the sphere: flat {f2:.2e}, {f3:.2e} (order {flat_order:.2}); curved {c2:.2e}, {c3:.2e} (order {curved_order:.2})"
+        );
+        // the mesh's vertex normals, not the patch, limit it (with the sphere's own
+        // normals the order is 4)
+        assert!((flat_order - 2.0).abs() < 0.3, "{flat_order}");
+        assert!(
+            curved_order > flat_order && c3 < 0.15 * f3,
+            "{curved_order} {c3:e}"
+        );
     }
 }

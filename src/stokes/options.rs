@@ -24,6 +24,13 @@ pub struct QuadratureOptions {
     /// target is at least this many times its size (centroid to farthest corner), ≥ 1:
     /// the rule's error falls with it at an observed order of 2 to 5 (docs/near-contact.md).
     pub subdivision_ratio: f64,
+    /// Integrate the near-singular rule (between membranes and on the own two-ring) over
+    /// each triangle's curved quadratic patch (edges bowed along the vertex normals)
+    /// instead of the flat triangle, which sags O(h²) below the surface (on an icosphere
+    /// the patches are 10× closer to the sphere). Off: measured, it leaves the two-sphere
+    /// errors, the rigid spheres' drag across a gap and the tangential-traction floor as
+    /// they are or slightly worse (docs/near-contact.md).
+    pub curved_near_field: bool,
     /// Subtract `(f_i·n_i) S_h[n]_i` (the `∫ G·n = 0` identity).
     pub subtract_normal: bool,
     /// The same identity across membranes: at a target within the near-singular reach of
@@ -74,6 +81,7 @@ impl Default for QuadratureOptions {
             own_near_edges: 2.0,
             max_subdivision: 5,
             subdivision_ratio: 2.0,
+            curved_near_field: false,
             subtract_normal: true,
             subtract_cross_normal: false,
             precision: SumPrecision::F64,

@@ -47,16 +47,7 @@ impl SelfColumns<'_> {
     pub fn apply_sparse(&self, support: &[(usize, Vec3)], out: &mut [Vec3]) {
         assert_eq!(out.len(), self.positions.len());
         for (o, xi) in out.iter_mut().zip(&self.positions) {
-            let mut v = Vec3::zeros();
-            for &(j, f) in support {
-                let r = xi - self.positions[j];
-                let r2 = r.norm_squared();
-                if r2 > 0.0 {
-                    let inv = 1.0 / r2.sqrt();
-                    v += (f + r * (r.dot(&f) * inv * inv)) * inv;
-                }
-            }
-            *o = v * kernel::PREFACTOR;
+            *o = kernel::stokeslet_sum_sparse(*xi, &self.positions, support);
             // the membrane's own images in the wall, every pair (a column is cheap)
             if let Some(images) = &self.op.wall {
                 for &(j, f) in support {
