@@ -10,12 +10,14 @@
 //!
 //! `cargo run --release --example film_drainage` (about 10 min on 2 cores);
 //! `-- --add-level 4 0.2,0.1,0.05` adds level 4 with the subtraction at those gaps;
-//! `-- --replot` redraws the chart from the CSV.
+//! `-- --replot` redraws the chart from the CSV; `-- --probe LEVEL GAP TENSION DT`
+//! prints one measurement (with the subtraction) at another pinned tension (κ/a²) and
+//! settling step (η a³/κ), writing nothing.
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::time::Instant;
 use vesipair::plot::{Axis, Chart, Series};
-use vesipair::protocol::mobility::{free_surface_drag, settled_pair_approach};
+use vesipair::protocol::mobility::{free_surface_drag, settled_pair_approach, Settling};
 use vesipair::sim::StepParams;
 use vesipair::stokes::QuadratureOptions;
 
@@ -64,7 +66,10 @@ fn main() -> Result<()> {
             std::fs::write(CSV, to_csv(&rows)?)?;
             rows
         }
-        Some(other) => anyhow::bail!("unknown argument {other}: --replot or --add-level"),
+        Some("--probe") => return probe(&args[1..]),
+        Some(other) => {
+            anyhow::bail!("unknown argument {other}: --replot, --add-level or --probe")
+        }
         None => {
             let mut rows = measure_rule(quadrature(false), &LEVELS, &GAPS)?;
             rows.extend(measure_rule(quadrature(true), &LEVELS, &GAPS)?);
@@ -74,6 +79,32 @@ fn main() -> Result<()> {
     };
     std::fs::write(SVG, chart(&rows).to_svg())?;
     println!("wrote {CSV} and {SVG}");
+    Ok(())
+}
+
+/// `--probe LEVEL GAP TENSION DT`: one drag measurement with the subtraction, printed.
+fn probe(args: &[String]) -> Result<()> {
+    anyhow::ensure!(
+        args.len() == 4,
+        "--probe takes LEVEL GAP TENSION DT, e.g. --probe 3 0.2 1000 2e-4"
+    );
+    let level: u32 = args[0].parse().context("--probe LEVEL")?;
+    let gap: f64 = args[1].parse().context("--probe GAP (a)")?;
+    let settling = Settling {
+        tension: args[2].parse().context("--probe TENSION (κ/a²)")?,
+        dt: args[3].parse().context("--probe DT (η a³/κ)")?,
+    };
+    let a = settled_pair_approach(level, gap, FORCE, quadrature(true), settling)?;
+    let exact = free_surface_drag(1.0 + 0.5 * a.gap);
+    println!(
+        "level {level}, gap {gap} → {:.5} a, tension {} κ/a², dt {}: drag {:.5}, Brenner {exact:.5}, error {:+.2} %, unforced approach {:.2e}",
+        a.gap,
+        settling.tension,
+        settling.dt,
+        a.drag,
+        100.0 * (a.drag / exact - 1.0),
+        a.unforced
+    );
     Ok(())
 }
 
@@ -91,7 +122,13 @@ fn measure_rule(quadrature: QuadratureOptions, levels: &[u32], gaps: &[f64]) -> 
     for &level in levels {
         for &start_gap in gaps {
             let start = Instant::now();
-            let a = match settled_pair_approach(level, start_gap, FORCE, quadrature.clone()) {
+            let a = match settled_pair_approach(
+                level,
+                start_gap,
+                FORCE,
+                quadrature.clone(),
+                Settling::default(),
+            ) {
                 Ok(a) => a,
                 // the unforced drift can close a small gap while the shapes settle
                 Err(e) => {

@@ -740,3 +740,36 @@ fn two_spheres_nearly_touching_have_the_exact_single_layer() {
         assert!(n4 < 0.7 * n3 && u4 < 0.7 * u3, "level 4: {n4:e} {u4:e}");
     }
 }
+
+/// Two rigid spheres pushed head-on (issue 18, which part of the film's error is the
+/// quadrature's): the first-kind solve `S_h F = U` through the solver's coupling gives
+/// Brenner's exact drag within 1 % down to two thirds of an edge (level 3 measured
+/// −0.47 % at 0.2 a, −0.28 % at 0.1 a = 0.66 h), where the membranes of
+/// `wall::two_vesicles_pushed_together_drain_their_film_against_brenners_drag` are 5.7 %
+/// and 16 % short. Below half an edge the rule no longer resolves the film: at 0.05 a =
+/// 0.33 h the drag is 19 % off (docs/near-contact.md).
+#[test]
+fn two_rigid_spheres_pushed_together_have_brenners_drag_down_to_two_thirds_of_an_edge() {
+    use vesipair::protocol::mobility::{free_surface_drag, rigid_pair_drag};
+    let error = |gap: f64| {
+        let rigid = rigid_pair_drag(3, gap, &QuadratureOptions::default()).expect("solves");
+        let exact = free_surface_drag(1.0 + 0.5 * gap);
+        println!(
+            "level 3, gap {gap} a = {:.2} h: drag {:.4} against Brenner's {exact:.4}, {:+.2} % ({} GMRES iterations)",
+            gap / rigid.mean_edge,
+            rigid.drag,
+            100.0 * (rigid.drag / exact - 1.0),
+            rigid.iterations
+        );
+        rigid.drag / exact - 1.0
+    };
+    for gap in [0.2, 0.1] {
+        let e = error(gap);
+        assert!(e.abs() < 0.01, "gap {gap}: {e:+.4}");
+    }
+    let unresolved = error(0.05);
+    assert!(
+        unresolved.abs() > 0.05,
+        "at a third of an edge the film was not resolved ({unresolved:+.4}); if it is now, update docs/near-contact.md"
+    );
+}

@@ -153,7 +153,7 @@ fn near_the_wall_a_sphere_pushed_towards_it_has_brenners_drag() {
 /// is then within 10 % of Brenner's (the film is under-resolved at this level).
 #[test]
 fn two_vesicles_pushed_together_drain_their_film_against_brenners_drag() {
-    use vesipair::protocol::mobility::{free_surface_drag, settled_pair_approach};
+    use vesipair::protocol::mobility::{free_surface_drag, settled_pair_approach, Settling};
     use vesipair::sim::StepParams;
     use vesipair::stokes::QuadratureOptions;
     let run = |subtract_cross_normal: bool| {
@@ -161,7 +161,7 @@ fn two_vesicles_pushed_together_drain_their_film_against_brenners_drag() {
             subtract_cross_normal,
             ..StepParams::default().quadrature
         };
-        settled_pair_approach(2, 0.2, 0.5, quadrature).expect("settles")
+        settled_pair_approach(2, 0.2, 0.5, quadrature, Settling::default()).expect("settles")
     };
     let (plain, subtracted) = (run(false), run(true));
     let exact = free_surface_drag(1.0 + 0.5 * subtracted.gap);

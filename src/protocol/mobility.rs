@@ -4,11 +4,13 @@
 //! κ/(η a²); the mobility is relative to the free rigid sphere's `1/(6πηa)`.
 
 use crate::flow::ImposedFlow;
+use crate::krylov::{gmres, KrylovOptions};
 use crate::membrane::tension::TensionOptions;
 use crate::membrane::Vesicle;
+use crate::mesh::geometry::Geometry;
 use crate::mesh::{icosphere, MeshError, Vec3};
 use crate::sim::{Integrator, SimError, Simulation, State, StepParams};
-use crate::stokes::QuadratureOptions;
+use crate::stokes::{QuadratureOptions, SingleLayer, SurfaceRef};
 use crate::wall::Wall;
 
 /// Pinned isotropic tension of the settled sphere (κ/a²).
@@ -34,6 +36,8 @@ pub enum MobilityError {
     Mesh(#[from] MeshError),
     #[error(transparent)]
     Step(#[from] SimError),
+    #[error("the rigid resistance solve stopped at relative residual {residual:.2e} after {iterations} GMRES iterations")]
+    ResistanceNotConverged { iterations: usize, residual: f64 },
 }
 
 /// The mobility of a level-`level` unit icosphere (a ν = 1 vesicle) centred at the
@@ -59,8 +63,13 @@ pub fn settled_sphere_mobility(
         },
         None => ImposedFlow::Shear { capillary: 0.0 },
     };
-    let params = settling_params(flow, vec![force], StepParams::default().quadrature);
-    let state = State::initial(vec![pinned_sphere(level, Vec3::zeros())?]);
+    let params = settling_params(
+        flow,
+        vec![force],
+        StepParams::default().quadrature,
+        SPHERE_DT,
+    );
+    let state = State::initial(vec![pinned_sphere(level, Vec3::zeros(), SPHERE_TENSION)?]);
     let mut sim = Simulation::new(state, params);
     for _ in 1..SETTLE_STEPS {
         sim.step()?;
@@ -101,17 +110,40 @@ fn brenner_term(n: f64, alpha: f64) -> f64 {
     n * (n + 1.0) / ((2.0 * n - 1.0) * (2.0 * n + 3.0)) * (num / den - 1.0)
 }
 
-/// The settling runs' steps: SBDF2 at [`SPHERE_DT`] in `flow`, the mean tension
-/// pinned, the contact repulsion off, `body_forces` per membrane.
+/// How a ν = 1 vesicle is settled: its pinned tension and the step of the
+/// [`SETTLE_STEPS`] SBDF2 steps. Its shape modes settle in about `20/σ` (η a³/κ, σ in
+/// κ/a²), so a higher tension needs a proportionally shorter step, for that shorter
+/// time and for stability (1000 κ/a² fails at 1e-3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settling {
+    /// Pinned isotropic tension (κ/a²).
+    pub tension: f64,
+    /// Time step (η a³/κ).
+    pub dt: f64,
+}
+
+impl Default for Settling {
+    /// [`SPHERE_TENSION`] at [`SPHERE_DT`].
+    fn default() -> Self {
+        Self {
+            tension: SPHERE_TENSION,
+            dt: SPHERE_DT,
+        }
+    }
+}
+
+/// The settling runs' steps: SBDF2 at `dt` in `flow`, the mean tension pinned, the
+/// contact repulsion off, `body_forces` per membrane.
 fn settling_params(
     flow: ImposedFlow,
     body_forces: Vec<Vec3>,
     quadrature: QuadratureOptions,
+    dt: f64,
 ) -> StepParams {
     StepParams {
         flow,
         quadrature,
-        dt: SPHERE_DT,
+        dt,
         tension: TensionOptions {
             pin_mean: true,
             tolerance: 1e-10,
@@ -125,11 +157,11 @@ fn settling_params(
     }
 }
 
-/// A level-`level` unit icosphere centred at `centre`, its tension at [`SPHERE_TENSION`].
-fn pinned_sphere(level: u32, centre: Vec3) -> Result<Vesicle, MeshError> {
+/// A level-`level` unit icosphere centred at `centre`, its tension at `tension` (κ/a²).
+fn pinned_sphere(level: u32, centre: Vec3, tension: f64) -> Result<Vesicle, MeshError> {
     let mut v = Vesicle::new(icosphere(level)?);
     v.translate(centre);
-    v.tension = vec![SPHERE_TENSION; v.mesh.n_vertices()];
+    v.tension = vec![tension; v.mesh.n_vertices()];
     Ok(v)
 }
 
@@ -149,20 +181,21 @@ pub struct Approach {
 
 /// Two level-`level` unit icospheres (ν = 1 vesicles) a `gap` apart along x, pushed
 /// head-on by equal and opposite uniform tractions of total force `force` (κ/a, > 0),
-/// with the contact repulsion off and the quadrature `quadrature`, each measured after [`SETTLE_STEPS`] SBDF2 steps as
-/// [`settled_sphere_mobility`] settles one, and the same two without the forces. By
+/// with the contact repulsion off and the quadrature `quadrature`, each measured after
+/// [`SETTLE_STEPS`] SBDF2 steps as `settling` says, and the same two without the forces. By
 /// symmetry each moves as a sphere towards a free surface, Brenner's
 /// [`free_surface_drag`]. The unforced run separates the pinned tension's spurious flow
-/// (at [`SPHERE_TENSION`], a normal force of 200 κ/a³ whose single layer vanishes only
-/// in the exact problem) from the response to the forces, by linearity.
+/// (a normal force of 2σ per unit area whose single layer vanishes only in the exact
+/// problem) from the response to the forces, by linearity.
 pub fn settled_pair_approach(
     level: u32,
     gap: f64,
     force: f64,
     quadrature: QuadratureOptions,
+    settling: Settling,
 ) -> Result<Approach, MobilityError> {
-    let forced = approach_velocity(level, gap, force, quadrature.clone())?;
-    let unforced = approach_velocity(level, gap, 0.0, quadrature)?;
+    let forced = approach_velocity(level, gap, force, quadrature.clone(), settling)?;
+    let unforced = approach_velocity(level, gap, 0.0, quadrature, settling)?;
     Ok(Approach {
         gap: forced.0,
         drag: force / (6.0 * std::f64::consts::PI * (forced.1 - unforced.1)),
@@ -177,14 +210,15 @@ fn approach_velocity(
     gap: f64,
     force: f64,
     quadrature: QuadratureOptions,
+    settling: Settling,
 ) -> Result<(f64, f64), MobilityError> {
     let push = Vec3::new(force, 0.0, 0.0);
     let still = ImposedFlow::Shear { capillary: 0.0 };
-    let params = settling_params(still, vec![push, -push], quadrature);
+    let params = settling_params(still, vec![push, -push], quadrature, settling.dt);
     let half = Vec3::new(1.0 + 0.5 * gap, 0.0, 0.0);
     let state = State::initial(vec![
-        pinned_sphere(level, -half)?,
-        pinned_sphere(level, half)?,
+        pinned_sphere(level, -half, settling.tension)?,
+        pinned_sphere(level, half, settling.tension)?,
     ]);
     let mut sim = Simulation::new(state, params);
     for _ in 1..SETTLE_STEPS {
@@ -276,4 +310,81 @@ mod tests {
             assert!(free_surface_drag(h) > 1.0 && free_surface_drag(h) < brenner_drag(h));
         }
     }
+}
+
+/// Two rigid spheres pushed head-on through the single layer: what
+/// [`rigid_pair_drag`] measured.
+#[derive(Debug, Clone, Copy)]
+pub struct RigidDrag {
+    /// Mean edge length of the meshes (a).
+    pub mean_edge: f64,
+    /// Either sphere's drag factor `F/(6πηaU)`; Brenner's exact value is
+    /// [`free_surface_drag`]`(1 + g/2)`.
+    pub drag: f64,
+    /// GMRES iterations (single-layer applications) of the resistance solve.
+    pub iterations: usize,
+}
+
+/// Two level-`level` unit icospheres a `gap` (a) apart along x, moving rigidly towards
+/// each other at unit speed: the nodal forces `F` (κ/a) solve the first-kind problem
+/// `S_h F = U` with the quadrature `quadrature` (restarted GMRES to a relative residual
+/// of 1e-7; `S_h` is singular only along each sphere's normal force, which carries no
+/// net force), and the drag factor is the left sphere's `Σ F_x / 6π` (η = a = U = 1).
+/// A rigid surface has no tangential slip, so this isolates the single layer's error
+/// across the gap from the membrane mechanics of [`settled_pair_approach`].
+pub fn rigid_pair_drag(
+    level: u32,
+    gap: f64,
+    quadrature: &QuadratureOptions,
+) -> Result<RigidDrag, MobilityError> {
+    let mesh = icosphere(level)?;
+    let left_geometry = Geometry::new(&mesh.topology, &mesh.positions);
+    let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
+    let right: Vec<Vec3> = mesh.positions.iter().map(|p| p + shift).collect();
+    let right_geometry = Geometry::new(&mesh.topology, &right);
+    let surfaces = [
+        SurfaceRef {
+            topology: &mesh.topology,
+            positions: &mesh.positions,
+            geometry: &left_geometry,
+        },
+        SurfaceRef {
+            topology: &mesh.topology,
+            positions: &right,
+            geometry: &right_geometry,
+        },
+    ];
+    let op = SingleLayer::new(&surfaces, quadrature);
+    let n = mesh.n_vertices();
+    let mut velocity = vec![0.0; 6 * n];
+    for i in 0..n {
+        velocity[3 * i] = 1.0;
+        velocity[3 * (n + i)] = -1.0;
+    }
+    let apply = |x: &[f64], out: &mut [f64]| {
+        let forces: Vec<Vec3> = x.chunks(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+        let mut u = vec![Vec3::zeros(); forces.len()];
+        op.apply(&forces, &mut u);
+        for (o, v) in out.chunks_mut(3).zip(&u) {
+            o.copy_from_slice(v.as_slice());
+        }
+    };
+    let options = KrylovOptions {
+        tolerance: 1e-7,
+        max_iterations: 3000,
+        restart: 200,
+    };
+    let identity = |v: &[f64], out: &mut [f64]| out.copy_from_slice(v);
+    let (forces, stats) = gmres(apply, identity, &velocity, &options).map_err(|s| {
+        MobilityError::ResistanceNotConverged {
+            iterations: s.iterations,
+            residual: s.residual,
+        }
+    })?;
+    let force_x: f64 = (0..n).map(|i| forces[3 * i]).sum();
+    Ok(RigidDrag {
+        mean_edge: left_geometry.mean_edge,
+        drag: force_x / (6.0 * std::f64::consts::PI),
+        iterations: stats.iterations,
+    })
 }
