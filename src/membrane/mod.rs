@@ -7,6 +7,7 @@ pub mod bending;
 pub mod constraints;
 pub mod contact;
 pub mod forces;
+pub mod preconditioner;
 pub mod tension;
 
 use crate::mesh::geometry::{Geometry, Moments};

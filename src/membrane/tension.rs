@@ -10,17 +10,13 @@
 //! M δ = D u₀ − target,      M = D S_h Dᵀ   (symmetric up to quadrature corrections)
 //! ```
 //!
-//! by right-preconditioned restarted GMRES, one single-layer application per iteration.
-//! The preconditioner is the exact LU factorisation of each membrane's self block of M,
-//! assembled in O(N²) and reused for many steps while shapes change slowly.
+//! by right-preconditioned restarted GMRES, one single-layer application per iteration,
+//! with the [`Preconditioner`] of [`super::preconditioner`].
 
+pub use super::preconditioner::Preconditioner;
 use crate::krylov::{dot, Hessenberg};
-use crate::mesh::geometry::Geometry;
-use crate::mesh::{Topology, Vec3};
-use crate::stokes::{SelfColumns, SingleLayer, SurfaceRef};
-use faer::linalg::solvers::Solve;
-use faer::Mat;
-use rayon::prelude::*;
+use crate::mesh::Vec3;
+use crate::stokes::{SingleLayer, SurfaceRef};
 
 /// Settings of the tension solve.
 #[derive(Debug, Clone, PartialEq)]
@@ -78,7 +74,7 @@ pub struct TensionProblem<'a> {
 }
 
 impl TensionProblem<'_> {
-    fn n(&self) -> usize {
+    pub fn n(&self) -> usize {
         self.operator.len()
     }
 
@@ -104,8 +100,9 @@ impl TensionProblem<'_> {
         }
     }
 
-    /// `M ζ = D S_h Dᵀ ζ`, and the velocity `S_h Dᵀ ζ` it comes from.
-    fn apply(&self, zeta: &[f64], velocity: &mut [Vec3], out: &mut [f64]) {
+    /// `M ζ = D S_h Dᵀ ζ`, and the velocity `S_h Dᵀ ζ` it comes from (one single-layer
+    /// application).
+    pub fn apply(&self, zeta: &[f64], velocity: &mut [Vec3], out: &mut [f64]) {
         let mut f = vec![Vec3::zeros(); self.n()];
         self.tension_force(zeta, &mut f);
         f.iter_mut().for_each(|x| *x = -*x);
@@ -123,93 +120,6 @@ impl TensionProblem<'_> {
             v[r].iter_mut().for_each(|x| *x -= mean);
         }
     }
-}
-
-/// Block-diagonal preconditioner: LU of each membrane's self block of M.
-pub struct Preconditioner {
-    blocks: Vec<faer::linalg::solvers::PartialPivLu<f64>>,
-    ranges: Vec<std::ops::Range<usize>>,
-}
-
-impl Preconditioner {
-    /// Assembles each self block column by column (`Dᵀ e_k` touches one ring, so a column
-    /// costs O(N)) and factorises it. With `pin_mean` a rank-one term `c·11ᵀ` makes the
-    /// block invertible on a sphere.
-    pub fn build(problem: &TensionProblem, pin_mean: bool) -> Result<Self, TensionError> {
-        let mut matrices = Vec::new();
-        let mut ranges = Vec::new();
-        for (s, surf) in problem.surfaces.iter().enumerate() {
-            let n = surf.positions.len();
-            let self_block = problem.operator.self_columns(s);
-            let columns: Vec<Vec<f64>> = (0..n)
-                .into_par_iter()
-                .map(|k| self_block_column(&self_block, surf, k))
-                .collect();
-            let scale = columns
-                .iter()
-                .enumerate()
-                .map(|(k, c)| c[k].abs())
-                .fold(0.0, f64::max);
-            let shift = if pin_mean { scale / n as f64 } else { 0.0 };
-            matrices.push(Mat::<f64>::from_fn(n, n, |i, j| columns[j][i] + shift));
-            ranges.push(problem.operator.range(s));
-        }
-        // one sequential factorisation per membrane, the membranes in parallel:
-        // bitwise the same whatever the thread count
-        let blocks: Vec<_> = matrices
-            .into_par_iter()
-            .map(|m| m.partial_piv_lu())
-            .collect();
-        for (s, lu) in blocks.iter().enumerate() {
-            let n = ranges[s].len();
-            let probe = lu.solve(Mat::<f64>::from_fn(n, 1, |_, _| 1.0));
-            if !(0..n).all(|i| probe[(i, 0)].is_finite()) {
-                return Err(TensionError::SingularPreconditioner { membrane: s });
-            }
-        }
-        Ok(Self { blocks, ranges })
-    }
-
-    /// `out ≈ M⁻¹ r`, membrane by membrane (in parallel).
-    pub fn solve(&self, r: &[f64], out: &mut [f64]) {
-        let parts: Vec<Mat<f64>> = self
-            .blocks
-            .par_iter()
-            .zip(&self.ranges)
-            .map(|(lu, range)| {
-                lu.solve(Mat::<f64>::from_fn(range.len(), 1, |i, _| {
-                    r[range.start + i]
-                }))
-            })
-            .collect();
-        for (x, range) in parts.iter().zip(&self.ranges) {
-            for i in 0..range.len() {
-                out[range.start + i] = x[(i, 0)];
-            }
-        }
-    }
-}
-
-/// Column `k` of a membrane's self block of M: `D S Dᵀ e_k`.
-fn self_block_column(self_block: &SelfColumns, surf: &SurfaceRef, k: usize) -> Vec<f64> {
-    let topo: &Topology = surf.topology;
-    let geom: &Geometry = surf.geometry;
-    let mut support: Vec<(usize, Vec3)> = Vec::with_capacity(8);
-    for &f in topo.vertex_faces(k) {
-        let face = topo.faces[f];
-        for c in 0..3 {
-            let g = geom.face_area_gradients[f][c] / 3.0;
-            match support.iter_mut().find(|e| e.0 == face[c]) {
-                Some(e) => e.1 += g,
-                None => support.push((face[c], g)),
-            }
-        }
-    }
-    let mut u = vec![Vec3::zeros(); surf.positions.len()];
-    self_block.apply_sparse(&support, &mut u);
-    let mut col = vec![0.0; u.len()];
-    geom.area_rates(topo, &u, &mut col);
-    col
 }
 
 /// Solves `M δ = D u₀ − target` for the tension increment δ; returns δ, the velocity

@@ -26,6 +26,7 @@ pub mod quadrature;
 
 pub mod blake;
 mod blocks;
+mod cross_columns;
 pub mod exact;
 mod local;
 mod near_singular;
@@ -36,6 +37,7 @@ mod single_layer;
 mod surface;
 
 pub use blocks::stokeslet;
+pub use cross_columns::CrossColumns;
 pub use local::LocalSingleLayer;
 pub use options::{CouplingPoints, QuadratureOptions, SumPrecision};
 pub use self_columns::SelfColumns;

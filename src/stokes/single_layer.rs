@@ -30,7 +30,7 @@ pub struct SingleLayer<'q> {
     /// when reused from step to step.
     pub(super) own: Vec<Cow<'q, SelfQuadrature>>,
     /// Near-singular corrections from other surfaces (global indices).
-    cross_blocks: Blocks,
+    pub(super) cross_blocks: Blocks,
     /// Per target near another membrane: that membrane's vertex nearest to it (global)
     /// and `S_h^{other}[n A]` there, for the cross subtraction (empty when it is off).
     cross_normal: Vec<Vec<(usize, Vec3)>>,
@@ -210,7 +210,7 @@ impl<'q> SingleLayer<'q> {
     }
 
     /// Where membrane `t`'s nodal forces act on the other membranes ([`CouplingPoints`]).
-    fn coupling_source(&self, t: usize) -> &[Vec3] {
+    pub(super) fn coupling_source(&self, t: usize) -> &[Vec3] {
         coupling_source_of(&self.coupling_sources, t, &self.surface_points[t])
     }
 
