@@ -1,11 +1,13 @@
 //! Triangulated closed membranes: connectivity and icosphere construction ([`Topology`],
-//! [`Mesh`]), their geometry ([`geometry`]) and the initial vesicle shapes ([`shapes`]).
+//! [`Mesh`]), their geometry ([`geometry`]), their triangles' smooth surfaces ([`patch`])
+//! and the initial vesicle shapes ([`shapes`]).
 //!
 //! A mesh is a [`Topology`] (shared, immutable connectivity) plus vertex positions in
 //! units of `a`, the volume-equivalent radius. Faces are oriented counter-clockwise seen
 //! from outside, so `(x1 − x0) × (x2 − x0)` points along the outward normal.
 
 pub mod geometry;
+pub mod patch;
 pub mod shapes;
 
 pub use shapes::{
