@@ -411,6 +411,8 @@ pub struct Solver {
     pub contact_range: f64,
     /// Strength of the contact repulsion relative to the shear stress `Ca` (κ/a³), ≥ 0.
     pub contact_strength: f64,
+    /// Contact range in a at any level (gaps to curved patches), [0, 1); 0: `contact_range`.
+    pub contact_distance: f64,
     /// Steps between rebuilds of the tension preconditioner, > 0.
     pub preconditioner_refresh: u32,
     /// Start each tension solve from the linear extrapolation of the last two steps'
@@ -442,6 +444,7 @@ impl Default for Solver {
             far_tolerance: 1e-5,
             contact_range: 1.0,
             contact_strength: 50.0,
+            contact_distance: 0.0,
             preconditioner_refresh: 100,
             tension_extrapolation: true,
             mesh_reduced_volume: MeshReducedVolume::Flat,

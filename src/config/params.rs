@@ -81,6 +81,7 @@ pub fn step_params(scene: &Scene) -> StepParams {
         mesh_regularization: s.mesh_regularization,
         contact_range: s.contact_range,
         contact_strength: s.contact_strength,
+        contact_distance: s.contact_distance,
         body_forces: Vec::new(),
         volume_correction: VOLUME_CORRECTION,
         preconditioner_refresh: u64::from(s.preconditioner_refresh),
@@ -161,8 +162,9 @@ impl Scene {
     /// `[time]`, `[relax]`, `[solver]` and the constants above, serialised as JSON (floats
     /// exactly). Keys a single membrane cannot feel are left out: `time.max_steps`,
     /// `time.contact_dt` and `time.integrator` (the pair stage's), `solver.threads` (results do not depend on
-    /// it), `solver.coupling_points`, `solver.far_tolerance` and
-    /// `solver.cross_normal_subtraction` (no other membrane), and
+    /// it), `solver.coupling_points`, `solver.far_tolerance`,
+    /// `solver.cross_normal_subtraction` and `solver.contact_distance` (no other
+    /// membrane), and
     /// `flow.profile`, `flow.channel_width` and `[wall]` (the relaxation is in free shear).
     /// Vesicles with identical parameters share a key.
     pub fn relax_key(&self, index: usize) -> String {
@@ -195,6 +197,7 @@ impl Scene {
                 coupling_points: defaults.coupling_points,
                 far_tolerance: defaults.far_tolerance,
                 cross_normal_subtraction: defaults.cross_normal_subtraction,
+                contact_distance: defaults.contact_distance,
                 ..self.solver.clone()
             },
             volume_correction: VOLUME_CORRECTION,

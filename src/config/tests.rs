@@ -163,6 +163,11 @@ fn invalid_values_name_field_and_value() {
     assert_invalid(&["time.dt=nan"], "time.dt", "NaN");
     assert_invalid(&["time.contact_dt=-1e-4"], "time.contact_dt", "-0.0001");
     assert_invalid(
+        &["solver.contact_distance=1.5"],
+        "solver.contact_distance",
+        "1.5",
+    );
+    assert_invalid(
         &["solver.implicit_tolerance=0"],
         "solver.implicit_tolerance",
         "0",

@@ -192,6 +192,12 @@ impl Scene {
         finite("solver.contact_strength", s.contact_strength, ">= 0", |v| {
             v >= 0.0
         })?;
+        finite(
+            "solver.contact_distance",
+            s.contact_distance,
+            "in [0, 1) (a)",
+            |v| (0.0..1.0).contains(&v),
+        )?;
         int(
             "solver.threads",
             s.threads as u64,

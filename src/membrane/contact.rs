@@ -6,6 +6,7 @@ use super::Vesicle;
 use crate::mesh::geometry::{
     closest_point_barycentric, point_triangle_distance, winding_number, Geometry,
 };
+use crate::mesh::patch::Patch;
 use crate::mesh::{Topology, Vec3};
 
 /// Adds each pair's force to its vertex and the opposite to the triangle's corners.
@@ -60,17 +61,38 @@ impl ContactPair {
     }
 }
 
+/// The contact repulsion's range `d₀` and the surface its gaps are measured to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactRange {
+    /// `d₀` in mean edge lengths (the larger of the two membranes'), gaps to the other
+    /// membrane's flat triangles: a regularisation that shrinks with the mesh.
+    Edges(f64),
+    /// `d₀` in a, fixed whatever the mesh, gaps to the other membrane's curved patches
+    /// ([`Patch::curved`]), which a flat triangle's sag would widen by O(h²).
+    Distance(f64),
+}
+
+impl ContactRange {
+    /// `d₀` (a) between membranes whose larger mean edge is `h` (a).
+    pub fn at(self, h: f64) -> f64 {
+        match self {
+            ContactRange::Edges(edges) => edges * h,
+            ContactRange::Distance(d) => d,
+        }
+    }
+}
+
 /// The vertex–triangle pairs of the short-range repulsion between membranes. A vertex
-/// `p` of one membrane at distance `d < d₀ = range · h` (h the larger mean edge length)
-/// from the closest point `c` of the other membrane feels the force density `strength · (d₀/d − 1)²`
+/// `p` of one membrane at distance `d < d₀` (see [`ContactRange`]) from the closest
+/// point `c` of the other membrane feels the force density `strength · (d₀/d − 1)²`
 /// (κ/a³) along the other membrane's outward normal at `c` (so a vertex that has crossed
 /// is pushed back out), applied with its dual area; the opposite force goes to the
-/// triangle's corners by the barycentric weights of `c` (no net force). It acts only
-/// where the gap is thinner than the mesh resolves and keeps membranes from crossing.
+/// triangle's corners by the barycentric weights of `c` (no net force). It keeps
+/// membranes from crossing where the mesh cannot resolve the gap.
 pub fn contact_pairs(
     vesicles: &[Vesicle],
     geoms: &[Geometry],
-    range: f64,
+    range: ContactRange,
     strength: f64,
 ) -> Vec<ContactPair> {
     let mut offsets = vec![0];
@@ -83,15 +105,27 @@ pub fn contact_pairs(
             if a == b {
                 continue;
             }
-            let d0 = range * geoms[a].mean_edge.max(geoms[b].mean_edge);
+            let d0 = range.at(geoms[a].mean_edge.max(geoms[b].mean_edge));
             if bounding_gap(&vesicles[a], &geoms[a], &vesicles[b], &geoms[b]) > d0 {
                 continue;
             }
             let (topo_b, pos_b) = (&vesicles[b].mesh.topology, &vesicles[b].mesh.positions);
             let search = (d0 + 2.0 * geoms[b].mean_edge).powi(2);
             for (i, p) in vesicles[a].mesh.positions.iter().enumerate() {
-                let Some((d, f, w)) = closest_point_on(pos_b, topo_b, *p, search) else {
+                let Some((flat, f, w)) = closest_point_on(pos_b, topo_b, *p, search) else {
                     continue;
+                };
+                let normal = geoms[b].face_normals[f];
+                let d = match range {
+                    ContactRange::Edges(_) => flat,
+                    ContactRange::Distance(_) => {
+                        let face = topo_b.faces[f];
+                        let patch = Patch::curved(
+                            face.map(|v| pos_b[v]),
+                            face.map(|v| geoms[b].vertex_normals[v]),
+                        );
+                        flat - patch.bulge(&w, &normal)
+                    }
                 };
                 if d >= d0 {
                     continue;
@@ -100,7 +134,7 @@ pub fn contact_pairs(
                     vertex: offsets[a] + i,
                     corners: topo_b.faces[f].map(|k| offsets[b] + k),
                     weights: w,
-                    normal: geoms[b].face_normals[f],
+                    normal,
                     distance: d,
                     range: d0,
                     strength,
@@ -299,7 +333,7 @@ mod tests {
         let h = pair(3.0)[0].geometry().mean_edge;
         let ves = pair(2.0 + 0.5 * h);
         let geoms: Vec<Geometry> = ves.iter().map(|v| v.geometry()).collect();
-        let pairs = contact_pairs(&ves, &geoms, 1.0, 1.0);
+        let pairs = contact_pairs(&ves, &geoms, ContactRange::Edges(1.0), 1.0);
         assert!(!pairs.is_empty());
         let n = 2 * ves[0].mesh.n_vertices();
         let mut forces = vec![Vec3::zeros(); n];
@@ -316,7 +350,43 @@ mod tests {
         // out of range: nothing
         let far = pair(2.0 + 1.5 * h);
         let geoms: Vec<Geometry> = far.iter().map(|v| v.geometry()).collect();
-        assert!(contact_pairs(&far, &geoms, 1.0, 1.0).is_empty());
+        assert!(contact_pairs(&far, &geoms, ContactRange::Edges(1.0), 1.0).is_empty());
+    }
+
+    /// With the range in a the gaps are measured to the curved patches: at level 2 the
+    /// pairs' distances are the spheres' true gaps at the vertices 4 times more closely
+    /// than to the flat triangles (1.2e-3 against 4.5e-3 a), the range is the one asked
+    /// whatever the mesh, and the repulsion still has no net force.
+    #[test]
+    fn a_range_in_units_of_a_measures_the_gap_to_the_curved_surface() {
+        let error = |range: ContactRange| {
+            let ves = pair(2.05);
+            let geoms: Vec<Geometry> = ves.iter().map(|v| v.geometry()).collect();
+            let pairs = contact_pairs(&ves, &geoms, range, 1.0);
+            assert!(!pairs.is_empty());
+            let n = ves[0].mesh.n_vertices();
+            let positions: Vec<Vec3> = ves.iter().flat_map(|v| v.mesh.positions.clone()).collect();
+            let mut forces = vec![Vec3::zeros(); 2 * n];
+            add_contact_forces(&pairs, &mut forces);
+            let on_first: Vec3 = forces[..n].iter().sum();
+            assert!(forces.iter().sum::<Vec3>().norm() < 1e-12 * on_first.norm());
+            let centres = [Vec3::zeros(), Vec3::new(2.05, 0.0, 0.0)];
+            let worst = pairs
+                .iter()
+                .map(|c| {
+                    let other = usize::from(c.vertex < n);
+                    let exact = (positions[c.vertex] - centres[other]).norm() - 1.0;
+                    (c.distance - exact).abs()
+                })
+                .fold(0.0, f64::max);
+            (worst, pairs[0].range)
+        };
+        let (flat, edges_range) = error(ContactRange::Edges(1.0));
+        let (curved, range) = error(ContactRange::Distance(0.2));
+        println!("largest gap error at the pairs: flat triangles {flat:.2e}, curved patches {curved:.2e}");
+        assert!(curved < 0.35 * flat, "{curved:e} against {flat:e}");
+        assert_eq!(range, 0.2);
+        assert!(edges_range > 0.25, "{edges_range}");
     }
 
     #[test]

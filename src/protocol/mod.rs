@@ -163,6 +163,10 @@ pub struct PairSummary {
     /// and offset: [`contact_sensitivity`]): refine the mesh to resolve it.
     #[serde(default = "resolved_by_default")]
     pub contact_resolved: bool,
+    /// `solver.contact_distance` (a): the contact range fixed in units of a, or 0 when
+    /// it is `solver.contact_range` mean edges.
+    #[serde(default)]
+    pub contact_distance: f64,
 }
 
 fn resolved_by_default() -> bool {
@@ -176,17 +180,25 @@ impl PairSummary {
             return None;
         }
         let level = self.mesh_levels[0].max(self.mesh_levels[1]);
-        let sensitivity = match contact_sensitivity::nearest(level, self.y0) {
-            Some(s) => format!(
-                "measured at mesh level {}, y0 = {} a: Δy changed by {:.0} % when the range went from 1 to 2 edges",
-                s.level,
-                s.y0,
-                100.0 * s.relative_change
-            ),
-            None => "not measured".into(),
+        let dependence = if self.contact_distance > 0.0 {
+            format!(
+                "solver.contact_distance (here {} a; measured at mesh levels 3 and 4",
+                self.contact_distance
+            )
+        } else {
+            let sensitivity = match contact_sensitivity::nearest(level, self.y0) {
+                Some(s) => format!(
+                    "measured at mesh level {}, y0 = {} a: Δy changed by {:.0} % when the range went from 1 to 2 edges",
+                    s.level,
+                    s.y0,
+                    100.0 * s.relative_change
+                ),
+                None => "not measured".into(),
+            };
+            format!("solver.contact_range ({sensitivity}")
         };
         Some(format!(
-            "the close passage was not resolved by the meshes: the gap fell to {:.3e} a = {:.2} mean edge lengths (h = {:.4} a) at x = {:.3} a and the contact repulsion acted in {} steps, so Δy depends on solver.contact_range ({sensitivity}; docs/near-contact.md). Refine the meshes (vesicle.mesh_level) until the gap exceeds an edge, or set guard.unresolved_contact = \"error\" to stop such runs",
+            "the close passage was not resolved by the meshes: the gap fell to {:.3e} a = {:.2} mean edge lengths (h = {:.4} a) at x = {:.3} a and the contact repulsion acted in {} steps, so Δy depends on {dependence}; docs/near-contact.md). Refine the meshes (vesicle.mesh_level) until the gap exceeds an edge, or set guard.unresolved_contact = \"error\" to stop such runs",
             self.min_gap,
             self.min_gap / self.mean_edge.max(f64::MIN_POSITIVE),
             self.mean_edge,
@@ -420,5 +432,6 @@ pub fn run_pair(
         contact_resolved: stats.min_gap >= mean_edge
             && stats.contact_steps == 0
             && stats.separations == 0,
+        contact_distance: scene.solver.contact_distance,
     })
 }

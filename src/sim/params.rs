@@ -28,6 +28,9 @@ pub struct StepParams {
     /// relative to `max(Ca, 1)` (the model: see [`crate::membrane::contact::contact_pairs`]).
     pub contact_range: f64,
     pub contact_strength: f64,
+    /// A range fixed in a instead (> 0 replaces `contact_range`; gaps then to the curved
+    /// patches, [`crate::membrane::contact::ContactRange::Distance`]).
+    pub contact_distance: f64,
     /// An external force on each membrane (κ/a), spread over its vertices in proportion
     /// to their dual areas, `f_i = F A_i / A`: a uniform traction `F/A`, as gravity on a
     /// density mismatch or an optical trap would apply. Empty: none (the scenes); the

@@ -107,8 +107,8 @@ pub struct StepReport {
     /// the first estimate).
     pub far_coupling: bool,
     pub far_error: Option<f64>,
-    /// Vertices the last-resort non-penetration step moved (closer than
-    /// `0.2 · contact_range` mean edges to the other membrane): see
+    /// Vertices the last-resort non-penetration step moved (closer than a fifth of the
+    /// contact range to the other membrane): see
     /// [`crate::membrane::contact::separate_membranes`].
     pub separations: usize,
     pub timings: StepTimings,

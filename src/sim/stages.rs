@@ -9,7 +9,7 @@ use crate::flow::ImposedFlow;
 use crate::membrane::bending::Bending;
 use crate::membrane::constraints::restore_area_and_volume;
 use crate::membrane::contact::{
-    add_contact_forces, contact_pairs, separate_membranes, ContactPair,
+    add_contact_forces, contact_pairs, separate_membranes, ContactPair, ContactRange,
 };
 use crate::membrane::tension::TensionProblem;
 use crate::membrane::Vesicle;
@@ -70,15 +70,14 @@ pub(super) fn bending_and_contact_forces(
         }
         forces.extend(f);
     }
-    let contacts = if p.contact_range > 0.0 && vesicles.len() > 1 {
-        contact_pairs(
+    let contacts = match contact_range(p) {
+        Some(range) if vesicles.len() > 1 => contact_pairs(
             vesicles,
             geoms,
-            p.contact_range,
+            range,
             p.contact_strength * p.flow.capillary().max(1.0),
-        )
-    } else {
-        Vec::new()
+        ),
+        _ => Vec::new(),
     };
     add_contact_forces(&contacts, &mut forces);
     (forces, contacts)
@@ -297,15 +296,26 @@ pub(super) fn advance(
     }
 }
 
-/// The last-resort non-penetration step (vertices closer than `0.2 · contact_range`
-/// mean edges of the step's start to the other membrane), followed by the area and
-/// volume projection; returns the vertices moved.
-pub(super) fn separate(vesicles: &mut [Vesicle], geoms: &[Geometry], p: &StepParams) -> usize {
-    if !(p.contact_range > 0.0 && vesicles.len() > 1) {
-        return 0;
+/// The contact repulsion's range: `contact_distance` (a) if set, else `contact_range`
+/// mean edges; `None` when both are 0 (no repulsion).
+pub(super) fn contact_range(p: &StepParams) -> Option<ContactRange> {
+    if p.contact_distance > 0.0 {
+        Some(ContactRange::Distance(p.contact_distance))
+    } else if p.contact_range > 0.0 {
+        Some(ContactRange::Edges(p.contact_range))
+    } else {
+        None
     }
-    let h = largest_mean_edge(geoms);
-    let moved = separate_membranes(vesicles, 0.2 * p.contact_range * h);
+}
+
+/// The last-resort non-penetration step (vertices closer than a fifth of the contact
+/// range, at the step's start, to the other membrane), followed by the area and volume
+/// projection; returns the vertices moved.
+pub(super) fn separate(vesicles: &mut [Vesicle], geoms: &[Geometry], p: &StepParams) -> usize {
+    let Some(range) = contact_range(p).filter(|_| vesicles.len() > 1) else {
+        return 0;
+    };
+    let moved = separate_membranes(vesicles, 0.2 * range.at(largest_mean_edge(geoms)));
     if moved > 0 && p.volume_correction {
         for v in vesicles.iter_mut() {
             restore_area_and_volume(v, !p.tension.pin_mean);
