@@ -31,11 +31,11 @@ pub struct Preconditioner {
     /// Columns `B_s⁻¹ e_k` computed so far, per membrane by local vertex `k`: the
     /// coupled vertices move slowly along the membranes, so most are reused.
     inverse_columns: Vec<HashMap<usize, Vec<f64>>>,
-    coupling: Option<NearCoupling>,
+    coupling: Option<Coupling>,
 }
 
 /// A coupling between membranes (see the module documentation).
-struct NearCoupling {
+struct Coupling {
     /// The coupled vertices, `(membrane, local index)`, in the matrices' order.
     members: Vec<(usize, usize)>,
     /// `C`: M's entries between coupled vertices of different membranes.
@@ -133,7 +133,7 @@ impl Preconditioner {
             }
         });
         let capacitance = (Mat::<f64>::identity(m, m) + &cross * &w).partial_piv_lu();
-        self.coupling = Some(NearCoupling {
+        self.coupling = Some(Coupling {
             members,
             cross,
             capacitance,
