@@ -4,6 +4,7 @@
 pub mod cache;
 pub mod contact_sensitivity;
 pub mod mobility;
+pub mod step_limit;
 
 use crate::config::{imposed_flow, step_params, ContactPolicy, MeshReducedVolume, Scene};
 use crate::membrane::contact::overlapping;

@@ -11,7 +11,7 @@ use vesipair::log::format::{topics, RunStatus, REASON_KEY, SUMMARY_RECORD};
 use vesipair::log::reader::{Log, Selection};
 use vesipair::log::resume::{resume_point, ResumePoint};
 use vesipair::log::writer::{summary_record, LogLevel, Recorder, TensionColors};
-use vesipair::protocol::cache;
+use vesipair::protocol::{cache, step_limit};
 use vesipair::protocol::{run_pair, start_pair, PairStart, PairSummary, RunError};
 use vesipair::sim::relax::RelaxOutcome;
 
@@ -307,6 +307,10 @@ pub(crate) fn cmd_run(
     check_optional_output("--json", json)?;
     let dir = work.checked_cache_dir()?;
     init_threads(scene.solver.threads)?;
+    let step_warning = step_limit::step_warning(&scene);
+    if let Some(w) = &step_warning {
+        eprintln!("warning: {w}");
+    }
     let first = relaxed(&scene, 0, &dir, work.quiet, false)?;
     let second = if scene.relax_key(1) == scene.relax_key(0) {
         first.clone()
@@ -317,7 +321,10 @@ pub(crate) fn cmd_run(
         print_relaxed(&scene, 0, &first)?;
     }
     let start = start_pair(&scene, &first.vesicle, &second.vesicle)?;
-    let recorder = Recorder::start_run(out, &scene, &start)?;
+    let mut recorder = Recorder::start_run(out, &scene, &start)?;
+    if let Some(w) = &step_warning {
+        recorder.log(LogLevel::Warning, start.state.step, start.state.time, w);
+    }
     let outputs = Outputs {
         log: out,
         json,
