@@ -1,6 +1,8 @@
 //! Accuracy against cost: the error in Δy on the reference case against the pair stage's
 //! wall time, for a set of method choices (integrator — Euler, AB2, semi-implicit SBDF2 —,
-//! dt, mesh level, point-sum precision, bending scheme).
+//! dt or the step control's tolerance, mesh level, point-sum precision, bending scheme).
+//! Every configuration takes fixed steps (`time.tolerance = 0`) unless it names a
+//! tolerance.
 //!
 //! ```text
 //! cargo run --release --example pareto -- [--out docs/results/pareto] [--only LABEL,LABEL...] [--keep] [--replot]
@@ -97,12 +99,12 @@ const CONFIGS: &[Config] = &[
     },
     Config {
         label: "ab2_dt2e-4",
-        group: "ab2, mixed precision (the default)",
+        group: "ab2, mixed precision",
         sets: &["time.integrator=ab2", "time.dt=2e-4"],
     },
     Config {
         label: "ab2_dt4e-4",
-        group: "ab2, mixed precision (the default)",
+        group: "ab2, mixed precision",
         sets: &["time.integrator=ab2", "time.dt=4e-4"],
     },
     Config {
@@ -161,6 +163,60 @@ const CONFIGS: &[Config] = &[
         ],
     },
     Config {
+        label: "sbdf2_dt5e-3_tol3e-4",
+        group: "sbdf2 under step control (time.dt, time.tolerance)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=5e-3",
+            "time.tolerance=3e-4",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt5e-3_tol1e-4",
+        group: "sbdf2 under step control (time.dt, time.tolerance)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=5e-3",
+            "time.tolerance=1e-4",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt5e-3_tol1e-3",
+        group: "sbdf2 under step control (time.dt, time.tolerance)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=5e-3",
+            "time.tolerance=1e-3",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt2.6e-3_tol3e-5",
+        group: "sbdf2 under step control (time.dt, time.tolerance)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.tolerance=3e-5",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt2.6e-3_tol1e-4",
+        group: "sbdf2 under step control (time.dt, time.tolerance)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=2.6e-3",
+            "time.tolerance=1e-4",
+        ],
+    },
+    Config {
+        label: "sbdf2_dt1e-2_tol3e-4",
+        group: "sbdf2 under step control (time.dt, time.tolerance)",
+        sets: &[
+            "time.integrator=sbdf2",
+            "time.dt=1e-2",
+            "time.tolerance=3e-4",
+        ],
+    },
+    Config {
         label: "L2_ab2_dt4e-4",
         group: "level 2",
         sets: &[
@@ -190,9 +246,18 @@ struct Outcome {
     iterations: f64,
 }
 
+/// The scene of a configuration: the default scene with fixed steps (`time.tolerance = 0`)
+/// unless the configuration sets a tolerance, then its own settings.
+fn scene_of<'a>(sets: impl IntoIterator<Item = &'a str>) -> Result<Scene> {
+    let sets: Vec<String> = std::iter::once("time.tolerance=0")
+        .chain(sets)
+        .map(str::to_string)
+        .collect();
+    Ok(Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?)
+}
+
 fn run(c: &Config) -> Result<Outcome> {
-    let sets: Vec<String> = c.sets.iter().map(|s| s.to_string()).collect();
-    let scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &sets)?;
+    let scene = scene_of(c.sets.iter().copied())?;
     let start = cache::relaxed_pair(&cache::default_dir(), &scene)
         .with_context(|| format!("relaxing for {}", c.label))?;
     let s = run_pair(&scene, start, &mut Silent, &|| true)
@@ -280,11 +345,10 @@ fn main() -> Result<()> {
         }
     }
     let default_scene = Scene::from_toml_str(Scene::DEFAULT_TOML, &[])?;
-    let default_label = format!(
-        "{}_dt{:e}",
-        default_scene.time.integrator.as_str(),
-        default_scene.time.dt
-    );
+    let default_label = CONFIGS
+        .iter()
+        .find(|c| scene_of(c.sets.iter().copied()).is_ok_and(|s| s == default_scene))
+        .map_or("", |c| c.label);
     let mut results = Vec::new();
     // --keep: the rows of an existing OUT.csv that this run does not redo (the reference
     // included), so that a few configurations can be added or rerun
@@ -354,7 +418,7 @@ fn main() -> Result<()> {
     if !replot {
         std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
     }
-    let chart = pareto_chart(&results, reference, &default_label);
+    let chart = pareto_chart(&results, reference, default_label);
     std::fs::write(format!("{out}.svg"), chart.to_svg())
         .with_context(|| format!("writing {out}.svg"))?;
     if replot {
@@ -408,7 +472,8 @@ fn pareto_chart(results: &[Outcome], reference: f64, default_label: &str) -> Cha
         notes: vec![
             format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
             "errors below 10⁻⁶ drawn at 10⁻⁶".into(),
-            "sbdf2: dt while apart, contact_dt within 3 mean edges".into(),
+            "fixed steps unless a tolerance is named; contact_dt: the step within 3 mean edges"
+                .into(),
         ],
     }
 }

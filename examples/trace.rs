@@ -25,15 +25,18 @@ impl Observer for Trace {
                 })
                 .fold(180.0, f64::min);
             println!(
-                "step {:6} t {:.4} R12 ({:8.4} {:8.5} {:8.5}) gap {:.4} contacts {} its {} res {:.1e} area {:+.1e} vol {:+.1e} angle {:.1} {:.1} ms",
+                "step {:6} t {:.4} dt {:.2e} err {:.1e} R12 ({:8.4} {:8.5} {:8.5}) gap {:.4} contacts {} its {} implicit {} res {:.1e} area {:+.1e} vol {:+.1e} angle {:.1} {:.1} ms",
                 r.step,
                 r.time,
+                r.dt,
+                r.step_error.unwrap_or(0.0),
                 x.x,
                 x.y,
                 x.z,
                 r.min_gap,
                 r.contact_pairs,
                 r.tension_iterations,
+                r.implicit_iterations,
                 r.tension_residual,
                 r.area_drift[0],
                 r.volume_drift[0],
