@@ -18,7 +18,7 @@ const SCENE: [&str; 8] = [
     "--set",
     "pair.x_end=-1",
     "--set",
-    "record.checkpoint_every=50",
+    "record.checkpoint_every=20",
 ];
 
 /// The binary under test: `VESIPAIR_BIN` if set (to run these checks against another
@@ -70,7 +70,7 @@ fn a_pair_that_cannot_reach_x_end_is_refused_before_any_work() {
         ("flow.capillary=0", ["flow.capillary", "> 0"]),
         (
             "pair.y0=1e-6",
-            ["about 1.0e9 steps", "time.max_steps = 2000000"],
+            ["about 1.5e8 steps", "time.max_steps = 2000000"],
         ),
     ] {
         let (ok, _, err) = run(&["scene", "--set", set]);
@@ -173,7 +173,16 @@ fn a_failed_run_says_why_and_resumes_once_its_limit_is_raised() {
     let reference: PairSummary = serde_json::from_value(json(&full_json)).expect("summary");
 
     let (log, summary) = (dir.file("failed.mcap"), dir.file("failed.json"));
-    let limit = ["--set", "time.max_steps=120"];
+    // stopped two thirds of the way, after its last checkpoint (every 20 steps)
+    let max_steps = reference.steps * 2 / 3;
+    let checkpoint = max_steps / 20 * 20;
+    assert!(
+        checkpoint > 0,
+        "the reference run is {} steps",
+        reference.steps
+    );
+    let max_steps_set = format!("time.max_steps={max_steps}");
+    let limit = ["--set", max_steps_set.as_str()];
     let (ok, _, err) = pair_run(
         &dir,
         &[&["--out", path(&log), "--json", path(&summary)], &limit[..]].concat(),
@@ -182,7 +191,7 @@ fn a_failed_run_says_why_and_resumes_once_its_limit_is_raised() {
     assert!(!ok);
     let headline = err.lines().find(|l| l.starts_with("error: ")).unwrap_or("");
     assert!(
-        headline.contains("time.max_steps = 120"),
+        headline.contains(&format!("time.max_steps = {max_steps}")),
         "headline: {headline}"
     );
     let repeated = err
@@ -246,7 +255,10 @@ fn a_failed_run_says_why_and_resumes_once_its_limit_is_raised() {
     ]);
     println!("{}", err.trim());
     assert!(ok, "{err}");
-    assert!(err.contains("checkpoint at step 100"), "{err}");
+    assert!(
+        err.contains(&format!("checkpoint at step {checkpoint}")),
+        "{err}"
+    );
     let resumed: PairSummary = serde_json::from_value(json(&resumed_json)).expect("summary");
     assert_eq!(json(&resumed_json)["status"], "complete");
     assert_eq!(resumed.delta_y.to_bits(), reference.delta_y.to_bits());
@@ -262,7 +274,8 @@ fn a_failed_run_says_why_and_resumes_once_its_limit_is_raised() {
         Some("100000")
     );
     let (ok, out, _) = run(&["inspect", path(&log), "--json", path(&inspect_json)]);
-    assert!(ok && out.contains("resumed at step 100 with --set time.max_steps=100000"));
+    let resumed_at = format!("resumed at step {checkpoint} with --set time.max_steps=100000");
+    assert!(ok && out.contains(&resumed_at), "{out}");
     let meta = json(&inspect_json)["metadata"].clone();
     println!("typed metadata: {}", meta["summary"]);
     assert!(meta["summary"]["delta_y"].is_f64(), "{meta}");

@@ -21,12 +21,18 @@ fn relaxed(scene: &Scene) -> Result<RelaxOutcome, RelaxError> {
     )
 }
 
-/// ν = 0.995 at level 3 and the default step: Adams–Bashforth 2 is past its stability
-/// limit (the near-sphere's tension), the default relaxation (SBDF2) is not, and the
-/// mesh's reduced volume stays the prescribed one.
+/// ν = 0.995 at level 3: Adams–Bashforth 2 at a fixed dt = 4e-4 is past its stability
+/// limit (the near-sphere's tension), the default relaxation (SBDF2 under step control)
+/// is not, and the mesh's reduced volume stays the prescribed one.
 #[test]
 fn a_near_sphere_relaxes_with_the_default_integrator_where_an_explicit_one_fails() {
-    let explicit = scene(&["vesicle.reduced_volume=0.995", "relax.integrator=ab2"]).unwrap();
+    let explicit = scene(&[
+        "vesicle.reduced_volume=0.995",
+        "relax.integrator=ab2",
+        "time.dt=4e-4",
+        "time.tolerance=0",
+    ])
+    .unwrap();
     let failure = relaxed(&explicit).expect_err("AB2 at dt = 4e-4 is unstable at ν = 0.995");
     println!("relax.integrator = ab2: {failure}");
     assert!(matches!(failure, RelaxError::Sim(SimError::BlowUp { .. })));
@@ -34,7 +40,8 @@ fn a_near_sphere_relaxes_with_the_default_integrator_where_an_explicit_one_fails
 
     let default = scene(&["vesicle.reduced_volume=0.995"]).unwrap();
     let o = relaxed(&default).expect("steady");
-    let nu = o.vesicle.geometry().reduced_volume();
+    // the default mesh is relative: its ν is the scene's times its icosphere's
+    let nu = o.vesicle.geometry().reduced_volume() / round_reduced_volume(&default, 0).unwrap();
     println!(
         "default (sbdf2): ψ = {:.4} rad after strain {:.1} ({} steps), ν = {nu:.9}",
         o.inclination, o.strain, o.steps
@@ -49,12 +56,13 @@ fn a_near_sphere_relaxes_with_the_default_integrator_where_an_explicit_one_fails
 }
 
 /// The step control keeps the explicit relaxation of the same vesicle within its
-/// stability limit, with no change of `time.dt`.
+/// stability limit, with no change of `time.dt` = 4e-4.
 #[test]
 fn the_step_control_carries_an_explicit_relaxation_of_a_near_sphere() {
     let s = scene(&[
         "vesicle.reduced_volume=0.995",
         "relax.integrator=ab2",
+        "time.dt=4e-4",
         "time.tolerance=1e-3",
     ])
     .unwrap();
@@ -70,10 +78,11 @@ fn the_step_control_carries_an_explicit_relaxation_of_a_near_sphere() {
 
 /// A flat level-3 mesh cannot have ν = 0.999 (its icosphere's is 0.99852): the scene is
 /// refused, naming the key and the remedy; with `solver.mesh_reduced_volume =
-/// "relative"` the mesh stands for ν = 0.999 and relaxes.
+/// "relative"` (the default) the mesh stands for ν = 0.999 and relaxes.
 #[test]
 fn a_reduced_volume_beyond_the_flat_meshs_reach_is_refused_or_taken_relative() {
-    let refused = scene(&["vesicle.reduced_volume=0.999"]).expect_err("out of reach");
+    let flat = "solver.mesh_reduced_volume=\"flat\"";
+    let refused = scene(&["vesicle.reduced_volume=0.999", flat]).expect_err("out of reach");
     let text = refused.to_string();
     println!("{text}");
     assert!(
@@ -81,13 +90,10 @@ fn a_reduced_volume_beyond_the_flat_meshs_reach_is_refused_or_taken_relative() {
         "{text}"
     );
     assert!(text.contains("solver.mesh_reduced_volume"), "{text}");
-    assert!(scene(&["vesicle.reduced_volume=0.999", "vesicle.mesh_level=4"]).is_ok());
+    let finer = ["vesicle.reduced_volume=0.999", "vesicle.mesh_level=4", flat];
+    assert!(scene(&finer).is_ok());
 
-    let s = scene(&[
-        "vesicle.reduced_volume=0.999",
-        "solver.mesh_reduced_volume=\"relative\"",
-    ])
-    .unwrap();
+    let s = scene(&["vesicle.reduced_volume=0.999"]).unwrap();
     let round = round_reduced_volume(&s, 0).expect("icosphere");
     let o = relaxed(&s).expect("steady");
     let nu = o.vesicle.geometry().reduced_volume() / round;

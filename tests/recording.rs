@@ -11,8 +11,9 @@ use vesipair::log::reader::{Log, Selection};
 use vesipair::log::resume::resume_point;
 use vesipair::protocol::PairSummary;
 
-/// A level-2 pair over x = −3 … −1 a: about 600 steps, a few seconds.
-const SCENE: [&str; 10] = [
+/// A level-2 pair over x = −3 … −1 a at steps of at most 1e-4 (under the default step
+/// control): about 700 steps, a few seconds, long enough to be interrupted.
+const SCENE: [&str; 12] = [
     "--set",
     "vesicle.mesh_level=2",
     "--set",
@@ -23,6 +24,8 @@ const SCENE: [&str; 10] = [
     "record.checkpoint_every=50",
     "--set",
     "record.flush_seconds=0.2",
+    "--set",
+    "time.dt=1e-4",
 ];
 
 fn vesipair() -> Command {

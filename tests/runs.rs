@@ -52,7 +52,8 @@ fn same_scene_gives_bitwise_identical_runs() {
 
 #[test]
 fn too_large_a_step_is_reported_as_blow_up_with_step_and_remedy() {
-    let scene = coarse_scene(&["time.dt=0.02"]);
+    // an explicit integrator at fixed steps: the step control would shorten them
+    let scene = coarse_scene(&["time.integrator=ab2", "time.tolerance=0", "time.dt=0.02"]);
     let mut sim = pair_sim(&scene);
     let mut failure = None;
     for _ in 0..200 {

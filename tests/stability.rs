@@ -8,7 +8,8 @@ use vesipair::sim::{SimError, Simulation, State};
 
 /// One level-2 vesicle of the default scene (ν = 0.95, Ca = 50) in shear from its
 /// initial prolate shape, integrated to `t_end` with `dt` and `integrator`: the final
-/// vertex positions relative to the centroid, or the guard's error. The self quadrature
+/// vertex positions relative to the centroid, or the guard's error. The steps are fixed
+/// (`time.tolerance = 0`: no step control), and the self quadrature
 /// is rebuilt every step (`quadrature_drift = 0`), so that what is measured is the
 /// integrator's error: reusing it up to the default 0.02 edge lengths of drift adds an
 /// error of about 5e-4 a here that does not shrink with dt.
@@ -19,6 +20,7 @@ fn run(dt: f64, integrator: &str, t_end: f64) -> Result<(Vec<Vec3>, f64), SimErr
             "vesicle.mesh_level=2".to_string(),
             format!("time.dt={dt:e}"),
             format!("time.integrator={integrator}"),
+            "time.tolerance=0".to_string(),
         ],
     )
     .expect("valid scene");

@@ -253,11 +253,15 @@ fn incomparable_logs_are_grouped_or_refused() {
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parse");
     let curves = v["interaction_curves"].as_array().expect("curves");
-    assert_eq!(curves.len(), 2, "dt 4e-4 (a, b) and 2e-4 (c) apart: {v:#}");
+    assert_eq!(
+        curves.len(),
+        2,
+        "dt 2.6e-3 (a, b) and 2e-4 (c) apart: {v:#}"
+    );
     let groups: Vec<&str> = curves.iter().filter_map(|c| c["group"].as_str()).collect();
     assert!(
         groups.iter().any(|g| g.contains("time.dt = 0.0002"))
-            && groups.iter().any(|g| g.contains("time.dt = 0.0004")),
+            && groups.iter().any(|g| g.contains("time.dt = 0.0026")),
         "{groups:?}"
     );
     let r = run_tool("vesipair-displacement", &[&a, &a]);

@@ -22,7 +22,7 @@ pub const MIN_RUN_LEVEL: u32 = 2;
 pub const MAX_RUN_LEVEL: u32 = mesh::MAX_LEVEL;
 
 /// The default `time.tolerance` (a).
-pub const DEFAULT_STEP_TOLERANCE: f64 = 0.0;
+pub const DEFAULT_STEP_TOLERANCE: f64 = 1e-4;
 
 const _: () = assert!(MIN_RUN_LEVEL >= mesh::MIN_LEVEL && MIN_RUN_LEVEL <= MAX_RUN_LEVEL);
 
@@ -65,7 +65,7 @@ pub enum SceneError {
     /// The pair would need more than twice the steps `time.max_steps` allows to reach
     /// `x_end` ([`Scene::estimated_steps`]).
     #[error(
-        "the pair needs about {} steps to go from pair.x0 to pair.x_end (R12.x advancing at Ca·y0; measured passages take 0.6 to 1 times this), more than twice time.max_steps = {max_steps}: raise time.max_steps, or shorten the passage (pair.x0, pair.x_end), or increase pair.y0 or time.dt",
+        "the pair needs about {} steps to go from pair.x0 to pair.x_end (R12.x advancing at Ca·y0 at steps of time.dt; measured passages take 0.6 to 1 times this at fixed steps, up to 2 times under the step control), more than twice time.max_steps = {max_steps}: raise time.max_steps, or shorten the passage (pair.x0, pair.x_end), or increase pair.y0 or time.dt",
         round_count(*estimate)
     )]
     TooManySteps { estimate: f64, max_steps: u64 },
@@ -212,13 +212,14 @@ impl Default for Pair {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Time {
-    /// Time step (η a³/κ), > 0. Strain per step is `Ca · dt`.
+    /// Largest time step (η a³/κ), > 0; the step control (`tolerance`) shortens the steps
+    /// where the motion is fast. Strain per step is `Ca · dt`.
     pub dt: f64,
     /// Hard cap on the number of pair-stage steps, > 0.
     pub max_steps: u64,
-    /// Time integrator: `euler` (first order), `ab2` (Adams–Bashforth, second order) or
-    /// `sbdf2` (semi-implicit BDF2 in the bending force, second order, no bending step
-    /// limit; one linear solve per step).
+    /// Time integrator: `sbdf2` (the default: semi-implicit BDF2 in the membrane forces,
+    /// second order, no bending step limit; one linear solve per step), `ab2`
+    /// (Adams–Bashforth, second order) or `euler` (first order).
     pub integrator: IntegratorName,
     /// Time step while the two membranes are within 3 mean edge lengths of each other
     /// (η a³/κ), ≥ 0; the step there is `min(dt, contact_dt)`, 0 keeps `dt`. A large-step
@@ -228,40 +229,17 @@ pub struct Time {
     /// Tolerance of the step control (a), ≥ 0: each step's local error is estimated as
     /// `(dt/2) maxᵢ |wᵢⁿ⁺¹ − wᵢⁿ|` (w: the vertices' step velocity), and the next step is
     /// shortened below `dt` (or `contact_dt`) to keep it near this, and lengthened back
-    /// once it is below. 0 keeps every step at `dt`.
+    /// once it is below. 0 keeps every step at `dt`. The default keeps the default run's
+    /// Δy within 0.05 % of its dt → 0 value (docs/speed-accuracy.md).
     pub tolerance: f64,
-}
-
-/// Name of the time integrator (the implementation lives in `sim`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum IntegratorName {
-    /// Forward Euler.
-    Euler,
-    /// Second-order Adams–Bashforth (the default).
-    #[default]
-    Ab2,
-    /// Semi-implicit BDF2, linearised in the bending force.
-    Sbdf2,
-}
-
-impl IntegratorName {
-    /// The TOML spelling.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            IntegratorName::Euler => "euler",
-            IntegratorName::Ab2 => "ab2",
-            IntegratorName::Sbdf2 => "sbdf2",
-        }
-    }
 }
 
 impl Default for Time {
     fn default() -> Self {
         Time {
-            dt: 4e-4,
+            dt: 2.6e-3,
             max_steps: 2_000_000,
-            integrator: IntegratorName::Ab2,
+            integrator: IntegratorName::Sbdf2,
             contact_dt: 0.0,
             tolerance: DEFAULT_STEP_TOLERANCE,
         }
@@ -447,7 +425,7 @@ impl Default for Solver {
             contact_distance: 0.0,
             preconditioner_refresh: 100,
             tension_extrapolation: true,
-            mesh_reduced_volume: MeshReducedVolume::Flat,
+            mesh_reduced_volume: MeshReducedVolume::Relative,
             cross_normal_subtraction: false,
             threads: 0,
         }
@@ -672,6 +650,8 @@ impl Scene {
 
 mod flow;
 pub use flow::{Flow, FlowProfile, WallParams};
+mod integrator;
+pub use integrator::{measured_limit, IntegratorName};
 mod mesh_volume;
 pub use mesh_volume::MeshReducedVolume;
 mod overrides;

@@ -165,10 +165,10 @@ mod tests {
                 "{key} cannot change a trajectory"
             );
         }
-        assert_eq!(keys["time.dt"], "0.0004");
+        assert_eq!(keys["time.dt"], "0.0026");
         assert_eq!(keys["flow.capillary"], "50");
         assert_eq!(keys["solver.tension_tolerance"], "1e-8");
-        assert_eq!(keys["time.integrator"], "ab2");
+        assert_eq!(keys["time.integrator"], "sbdf2");
 
         // recording, threads, caps and guards change no key; physics does
         let base = passage_keys(&scene(&[]));

@@ -382,9 +382,9 @@ fn relax_key_dependencies() {
     assert_eq!(with(&["time.integrator=euler"]).relax_key(0), key);
     assert_ne!(with(&["relax.integrator=ab2"]).relax_key(0), key);
     assert_ne!(with(&["solver.implicit_tolerance=1e-6"]).relax_key(0), key);
-    assert_ne!(with(&["time.tolerance=1e-4"]).relax_key(0), key);
+    assert_ne!(with(&["time.tolerance=3e-4"]).relax_key(0), key);
     assert_ne!(
-        with(&["solver.mesh_reduced_volume=\"relative\""]).relax_key(0),
+        with(&["solver.mesh_reduced_volume=\"flat\""]).relax_key(0),
         key
     );
     assert_eq!(
