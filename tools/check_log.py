@@ -422,7 +422,7 @@ def run(args, summary, rust, rep):
             elif topic == "/solver":
                 solvers[msg.sequence] = (d.dt, d.tension_iterations, d.tension_residual,
                                          list(d.area_drift), list(d.volume_drift),
-                                         d.separations, d.far_coupling)
+                                         d.separations, d.far_coupling, d.step_limit)
             elif topic.endswith("/mesh"):
                 i = int(topic.split("/")[2])
                 rep.tally("mesh: vesicle field, step == sequence, triangles valid",
@@ -563,9 +563,17 @@ def run(args, summary, rust, rep):
     except ValueError:
         close_dt = 0.0
     allowed = {summary.get("dt")} | ({close_dt} if 0.0 < close_dt < summary.get("dt") else set())
-    rep.check(dts <= allowed and summary.get("dt") in dts | allowed,
-              f"/solver dt in {sorted(allowed)} (time.dt, time.contact_dt)",
-              f"/solver has {sorted(dts)[:5]}")
+    # under the step control (time.tolerance > 0) a step is that, or the limit the last
+    # step's record allows if smaller
+    def expected(step):
+        limit = solvers[step - 1][7] if step - 1 in solvers else 0.0
+        return {min(b, limit) if limit > 0.0 else b for b in allowed}
+    off = [(k, v[0]) for k, v in sorted(solvers.items())
+           if v[0] not in allowed and (k - 1 not in solvers or v[0] not in expected(k))]
+    rep.check(not off and summary.get("dt") in dts | allowed,
+              f"/solver dt in {sorted(allowed)} (time.dt, time.contact_dt), or the last "
+              "record's step_limit (the step control)",
+              f"steps with another dt: {off[:5]}")
     rep.check(
         (run_info.record_every, run_info.viz_every, run_info.checkpoint_every)
         == (every, viz_every, checkpoint_every),
