@@ -156,7 +156,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         cache_dir: Option<PathBuf>,
         /// Steps to time (after 3 warm-up steps); 0 = the whole pair stage, until
-        /// R12.x ≥ pair.x_end (the default run's steps: about 1300 at the defaults).
+        /// R12.x ≥ pair.x_end (the default run's steps: about 550 at the defaults).
         #[arg(long, default_value_t = 30)]
         steps: u64,
         /// Write the figures as JSON.
