@@ -170,3 +170,51 @@ fn the_semi_implicit_step_is_stable_at_five_times_the_explicit_limit() {
         "sbdf2: observed order {observed:.2} between dt/4 and dt, expected ≈ 2"
     );
 }
+
+/// Under the step control a step whose semi-implicit solve does not converge is retried
+/// at half its size instead of stopping the run. Level 2 at dt = 2e-2 with at most 8
+/// GMRES iterations: with fixed steps the first step fails, naming the iteration limit
+/// as the remedy; under `time.tolerance` it is taken at a power-of-two fraction of
+/// 2e-2 and the run goes on, its iterations counting every attempt.
+#[test]
+fn a_semi_implicit_solve_that_does_not_converge_halves_the_step_under_the_step_control() {
+    let sim = |tolerance: &str| {
+        let scene = Scene::from_toml_str(
+            Scene::DEFAULT_TOML,
+            &[
+                "vesicle.mesh_level=2".to_string(),
+                "time.dt=2e-2".to_string(),
+                format!("time.tolerance={tolerance}"),
+                "solver.implicit_max_iterations=8".to_string(),
+            ],
+        )
+        .expect("valid scene");
+        let v = initial_vesicle(&scene, 0).expect("mesh");
+        Simulation::new(State::initial(vec![v]), step_params(&scene))
+    };
+    let message = sim("0")
+        .step()
+        .expect_err("8 iterations do not converge")
+        .to_string();
+    assert!(
+        message.contains("semi-implicit solve did not converge")
+            && message.contains("raise solver.implicit_max_iterations (now 8)"),
+        "{message}"
+    );
+    let mut controlled = sim("1e-4");
+    let first = controlled.step().expect("a shorter step converges");
+    let halvings = (2e-2 / first.dt).log2();
+    eprintln!(
+        "first step {:.3e} ({halvings} halvings), {} iterations",
+        first.dt, first.implicit_iterations
+    );
+    assert!(
+        first.dt < 2e-2 && (halvings - halvings.round()).abs() < 1e-12,
+        "{}",
+        first.dt
+    );
+    assert!(first.implicit_iterations > 8);
+    for _ in 0..3 {
+        controlled.step().expect("the run goes on");
+    }
+}

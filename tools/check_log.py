@@ -564,12 +564,18 @@ def run(args, summary, rust, rep):
         close_dt = 0.0
     allowed = {summary.get("dt")} | ({close_dt} if 0.0 < close_dt < summary.get("dt") else set())
     # under the step control (time.tolerance > 0) a step is that, or the limit the last
-    # step's record allows if smaller
+    # step's record allows if smaller, halved up to 4 times if its semi-implicit solve
+    # did not converge (sim::step_control::IMPLICIT_HALVINGS)
+    try:
+        halvings = 5 if float(run_meta.get("time.tolerance", "0")) > 0.0 else 1
+    except ValueError:
+        halvings = 1
+
     def expected(step):
         limit = solvers[step - 1][7] if step - 1 in solvers else 0.0
-        return {min(b, limit) if limit > 0.0 else b for b in allowed}
-    off = [(k, v[0]) for k, v in sorted(solvers.items())
-           if v[0] not in allowed and (k - 1 not in solvers or v[0] not in expected(k))]
+        return {min(b, limit) / 2 ** k if limit > 0.0 else b / 2 ** k
+                for b in allowed for k in range(halvings)}
+    off = [(k, v[0]) for k, v in sorted(solvers.items()) if v[0] not in expected(k)]
     rep.check(not off and summary.get("dt") in dts | allowed,
               f"/solver dt in {sorted(allowed)} (time.dt, time.contact_dt), or the last "
               "record's step_limit (the step control)",

@@ -361,7 +361,8 @@ pub struct Solver {
     pub tension_tolerance: f64,
     /// Iteration cap of the tension solve, > 0.
     pub tension_max_iterations: u32,
-    /// Relative residual of the linear solve of the `sbdf2` integrator, in (0, 1).
+    /// Residual of the linear solve of the `sbdf2` integrator relative to the explicit
+    /// velocity's norm, in (0, 1).
     pub implicit_tolerance: f64,
     /// Iteration cap (single-layer applications per step) of that solve, > 0.
     pub implicit_max_iterations: u32,

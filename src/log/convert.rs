@@ -169,6 +169,7 @@ pub fn solver_stats(report: &StepReport) -> v1::SolverStats {
         far_error: report.far_error.unwrap_or(NO_FAR_ERROR),
         step_error: report.step_error.unwrap_or(NO_STEP_ERROR),
         step_limit: report.step_limit.unwrap_or(NO_STEP_LIMIT),
+        contact_power: report.contact_power,
     }
 }
 
@@ -191,6 +192,7 @@ pub fn step_report(s: &v1::SolverStats, p: &v1::PairState) -> StepReport {
         min_gap: p.min_gap,
         max_velocity: s.max_velocity,
         contact_pairs: p.contact_pairs as usize,
+        contact_power: s.contact_power,
         near_pairs: 0,
         far_coupling: s.far_coupling,
         far_error: (s.far_error >= 0.0).then_some(s.far_error),

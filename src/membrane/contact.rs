@@ -46,6 +46,15 @@ impl ContactPair {
         self.normal * (self.strength * self.profile() * self.area)
     }
 
+    /// Rate of work of the pair's forces on membranes moving with `w` (κ²/(η a³); global
+    /// vertex numbering): the vertex's force times its velocity relative to the
+    /// triangle's point, `F · (w_p − Σ_k w_k w_{c_k})`. Negative while the repulsion
+    /// holds the membranes apart against their approach.
+    pub fn power(&self, w: &[Vec3]) -> f64 {
+        let point: Vec3 = (0..3).map(|k| w[self.corners[k]] * self.weights[k]).sum();
+        self.force().dot(&(w[self.vertex] - point))
+    }
+
     /// Linearised change of [`ContactPair::force`] for vertex displacements `e`, at
     /// frozen triangle, weights and normal: `δd = n · (e_p − Σ w_k e_k)`,
     /// `δF = n w φ'(d) δd`.
@@ -326,6 +335,30 @@ mod tests {
         let mut b = a.clone();
         b.translate(Vec3::new(distance, 0.0, 0.0));
         vec![a, b]
+    }
+
+    /// The contact power is zero for a common translation (the pairs' forces cancel)
+    /// and negative for an approach, the work being that of −F·(relative approach).
+    #[test]
+    fn the_contact_power_vanishes_for_a_translation_and_opposes_an_approach() {
+        let h = pair(3.0)[0].geometry().mean_edge;
+        let ves = pair(2.0 + 0.5 * h);
+        let geoms: Vec<Geometry> = ves.iter().map(|v| v.geometry()).collect();
+        let pairs = contact_pairs(&ves, &geoms, ContactRange::Edges(1.0), 1.0);
+        let n = ves[0].mesh.n_vertices();
+        let power = |w: &[Vec3]| pairs.iter().map(|c| c.power(w)).sum::<f64>();
+        let translation = vec![Vec3::new(0.3, -0.2, 0.1); 2 * n];
+        let approach: Vec<Vec3> = (0..2 * n)
+            .map(|i| Vec3::new(if i < n { 0.5 } else { -0.5 }, 0.0, 0.0))
+            .collect();
+        let force: f64 = pairs.iter().map(|c| c.force().norm()).sum();
+        println!(
+            "power: translation {:.1e}, approach {:.3e} (Σ|F| {force:.3e})",
+            power(&translation),
+            power(&approach)
+        );
+        assert!(power(&translation).abs() < 1e-12 * force);
+        assert!(power(&approach) < -0.5 * force);
     }
 
     #[test]

@@ -168,6 +168,14 @@ pub struct PairSummary {
     /// it is `solver.contact_range` mean edges.
     #[serde(default)]
     pub contact_distance: f64,
+    /// `time.tolerance` (a): the step control's local error target, 0 for fixed steps.
+    #[serde(default)]
+    pub tolerance: f64,
+    /// Work of the contact repulsion on the membranes over the run (κ): its force times
+    /// the membranes' relative velocity at each contact pair, summed over the steps.
+    /// Negative while it holds them apart on the approach, positive as it lets go.
+    #[serde(default)]
+    pub contact_work: f64,
 }
 
 fn resolved_by_default() -> bool {
@@ -222,6 +230,8 @@ pub struct PairStats {
     pub contact_steps: u64,
     pub separations: u64,
     pub far_coupling_steps: u64,
+    /// Work of the contact repulsion on the membranes, Σ power · dt (κ).
+    pub contact_work: f64,
     /// Sum of the steps' wall times (s).
     pub wall_seconds: f64,
     pub last_r12: Vec3,
@@ -251,6 +261,7 @@ impl PairStats {
         self.contact_steps += u64::from(report.contact_pairs > 0);
         self.separations += report.separations as u64;
         self.far_coupling_steps += u64::from(report.far_coupling);
+        self.contact_work += report.contact_power * report.dt;
         self.wall_seconds += report.timings.total();
         self.last_r12 = r12;
     }
@@ -434,5 +445,7 @@ pub fn run_pair(
             && stats.contact_steps == 0
             && stats.separations == 0,
         contact_distance: scene.solver.contact_distance,
+        tolerance: scene.time.tolerance,
+        contact_work: stats.contact_work,
     })
 }

@@ -94,9 +94,29 @@ fn add_contact_change(contacts: &[ContactPair], e: &[Vec3], dt: f64, force_chang
     }
 }
 
+/// `‖b‖ / ‖Wⁿ‖`: the right-hand side's norm in units of the explicit velocity's. The
+/// increment `e` is accurate enough once its residual is small against the velocity
+/// itself (the system is `α e − dt L e` with `L` dissipative, so the error in `e` is at
+/// most the residual over `α`). Against `‖b‖` instead, which falls as the motion becomes
+/// steady while what is left of it is the stiffest modes', the iterations grow with no
+/// gain in the step's accuracy. 1 without history (`b = Wⁿ`).
+fn rhs_in_velocity_units(explicit: &[Vec3], b: &[f64]) -> f64 {
+    let velocity = explicit
+        .iter()
+        .map(|v| v.norm_squared())
+        .sum::<f64>()
+        .sqrt();
+    let rhs = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if velocity > 0.0 {
+        rhs / velocity
+    } else {
+        1.0
+    }
+}
+
 /// The step velocity of [`super::Integrator::SemiImplicitBdf2`] from the explicit velocities
 /// `Wⁿ` and, after the first step, `(Wⁿ⁻¹, wⁿ)`; returns it with the GMRES iterations,
-/// or the solver's figures when it did not converge.
+/// or the solver's figures when it did not converge (the residual relative to ‖Wⁿ‖).
 pub(super) fn step_velocity(
     problem: &TensionProblem,
     input: ImplicitStep,
@@ -195,12 +215,17 @@ pub(super) fn step_velocity(
     };
     let mut b: Vec<f64> = rhs.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
     b.resize(4 * n, 0.0);
+    // GMRES measures its residual against ‖b‖; the tolerance is against ‖Wⁿ‖
+    let scale = rhs_in_velocity_units(explicit, &b);
     let krylov = KrylovOptions {
-        tolerance: options.tolerance,
+        tolerance: (options.tolerance / scale).min(0.5).max(options.tolerance),
         max_iterations: options.max_iterations,
         restart: options.max_iterations,
     };
-    let (e, stats) = gmres(apply, precondition, &b, &krylov)?;
+    let (e, stats) = gmres(apply, precondition, &b, &krylov).map_err(|stats| KrylovStats {
+        residual: stats.residual * scale,
+        ..stats
+    })?;
     let e = as_vec3(&e[..3 * n]);
     let w = match history {
         Some((_, w)) => w.iter().zip(&e).map(|(a, b)| a + b).collect(),

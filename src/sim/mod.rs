@@ -25,6 +25,7 @@ pub use report::{
     Observer, ObserverError, RelaxWindow, Silent, SimError, State, StepReport, StepTimings,
 };
 
+use crate::krylov::KrylovStats;
 use crate::membrane::bending::Bending;
 use crate::membrane::contact::{min_gap, ContactPair};
 use crate::membrane::tension::{TensionProblem, TensionStats};
@@ -52,6 +53,8 @@ pub struct Simulation {
 
 /// What the velocity stages of a step computed (global vertex numbering).
 struct Velocities {
+    /// The step size these velocities are for (η a³/κ).
+    dt: f64,
     /// Membrane velocities `u = u0 − S[Dᵀ δζ]` (κ/(η a²)).
     u: Vec<Vec3>,
     /// Explicit vertex velocities `Wⁿ` and the step velocity the integrator made of them.
@@ -67,6 +70,8 @@ struct Velocities {
     /// Wall time of the semi-implicit solve (s), counted as Stokes time.
     implicit_seconds: f64,
     contact_pairs: usize,
+    /// Rate of work of the contact repulsion with the step velocity (κ²/(η a³)).
+    contact_power: f64,
     coupling: Coupling,
     /// When the step's "other" wall time started.
     other_start: Instant,
@@ -142,6 +147,8 @@ impl Simulation {
         });
         let dt = stages::step_size(&p, close).min(self.state.step_limit.unwrap_or(f64::INFINITY));
         let v = self.velocities(&p, &geoms, (dt, close), t0, &mut timings)?;
+        // smaller than asked if the semi-implicit solve needed a shorter step
+        let dt = v.dt;
         let advanced = stages::advance(
             &mut self.state.vesicles,
             (&v.predicted, &v.increment),
@@ -206,6 +213,7 @@ impl Simulation {
             min_gap,
             max_velocity: v.max_velocity,
             contact_pairs: v.contact_pairs,
+            contact_power: v.contact_power,
             near_pairs: v.coupling.near_pairs,
             far_coupling: v.coupling.far_coupling,
             far_error: v.coupling.far_error,
@@ -305,7 +313,7 @@ impl Simulation {
         let reg_rate = p.mesh_regularization * p.flow.capillary().max(1.0);
         let explicit = stages::vertex_velocities(vesicles, geoms, &u, reg_rate);
         let t4 = Instant::now();
-        let (step_velocity, implicit_iterations) = self.step_velocity(
+        let (step_velocity, implicit_iterations, dt) = self.controlled_step_velocity(
             &problem,
             &explicit,
             (&zeta, delta),
@@ -318,7 +326,9 @@ impl Simulation {
             _ => 0.0,
         };
         timings.stokes += implicit_seconds;
+        let contact_power = contacts.iter().map(|c| c.power(&step_velocity)).sum();
         Ok(Velocities {
+            dt,
             u,
             explicit,
             step_velocity,
@@ -330,9 +340,65 @@ impl Simulation {
             implicit_iterations,
             implicit_seconds,
             contact_pairs: contacts.len(),
+            contact_power,
             coupling,
             other_start,
         })
+    }
+
+    /// [`Self::step_velocity`] with the step control's remedy for a semi-implicit solve
+    /// that does not converge: under `time.tolerance` the step is retried at half its
+    /// size, up to [`step_control::IMPLICIT_HALVINGS`] times (the stiff part of the
+    /// system, `dt` times the bending stiffness, halves each time). Returns the step
+    /// velocity, the GMRES iterations of every attempt and the step size it is for.
+    fn controlled_step_velocity(
+        &self,
+        problem: &TensionProblem,
+        explicit: &[Vec3],
+        tension: (&[f64], &[f64]),
+        contacts: &[ContactPair],
+        geoms: &[Geometry],
+        (dt, close): (f64, bool),
+    ) -> Result<(Vec<Vec3>, usize, f64), SimError> {
+        let p = &self.params;
+        let halvings = if p.step_tolerance > 0.0 {
+            step_control::IMPLICIT_HALVINGS
+        } else {
+            0
+        };
+        let mut spent = 0;
+        let mut size = dt;
+        let mut attempt = 0;
+        loop {
+            match self.step_velocity(problem, explicit, tension, contacts, geoms, (size, close)) {
+                Ok((w, iterations)) => return Ok((w, spent + iterations, size)),
+                Err(stats) if attempt < halvings => {
+                    spent += stats.iterations;
+                    size *= 0.5;
+                    attempt += 1;
+                }
+                Err(stats) => {
+                    let tried = if halvings > 0 {
+                        format!(", also at {halvings} halvings of the step down to {size:.3e}")
+                    } else {
+                        String::new()
+                    };
+                    return Err(SimError::BlowUp {
+                        step: self.state.step + 1,
+                        time: self.state.time,
+                        cause: format!(
+                            "the semi-implicit solve did not converge: residual {:.3e} of the explicit velocity's norm after {} iterations (solver.implicit_tolerance = {:.1e}){tried}",
+                            stats.residual, stats.iterations, p.implicit.tolerance
+                        ),
+                        // a finer mesh makes it worse: its bending is stiffer
+                        remedy: format!(
+                            "raise solver.implicit_max_iterations (now {}) or reduce time.dt (now {:.3e}); a finer mesh needs more iterations or a shorter step",
+                            p.implicit.max_iterations, p.dt
+                        ),
+                    });
+                }
+            }
+        }
     }
 
     /// The velocity the vertices move with this step, from the explicit vertex
@@ -347,7 +413,7 @@ impl Simulation {
         contacts: &[ContactPair],
         geoms: &[Geometry],
         (dt, close): (f64, bool),
-    ) -> Result<(Vec<Vec3>, usize), SimError> {
+    ) -> Result<(Vec<Vec3>, usize), KrylovStats> {
         let p = &self.params;
         let n = explicit.len();
         let history = &self.caches.history;
@@ -381,12 +447,6 @@ impl Simulation {
                     bending: &self.bending,
                 };
                 implicit::step_velocity(problem, step, membranes, preconditioner, &p.implicit)
-                    .map_err(|stats| {
-                        guard::blow_up(&self.state, p, close, format!(
-                            "the semi-implicit solve did not converge: relative residual {:.3e} after {} iterations (solver.implicit_tolerance = {:.1e})",
-                            stats.residual, stats.iterations, p.implicit.tolerance
-                        ))
-                    })
             }
         }
     }

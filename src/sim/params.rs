@@ -124,7 +124,7 @@ pub enum Integrator {
 /// Settings of the linear solve of [`Integrator::SemiImplicitBdf2`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImplicitOptions {
-    /// Relative GMRES tolerance on `‖(α − dt L) e − r‖ / ‖r‖`.
+    /// GMRES tolerance on `‖(α − dt L) e − r‖ / ‖Wⁿ‖` (relative to the explicit velocity).
     pub tolerance: f64,
     /// Single-layer applications allowed per step.
     pub max_iterations: usize,

@@ -97,6 +97,9 @@ pub struct StepReport {
     pub max_velocity: f64,
     /// Vertex–triangle pairs that felt the contact repulsion this step.
     pub contact_pairs: usize,
+    /// Rate of work of the contact repulsion on the membranes moving with the step
+    /// velocity (κ²/(η a³); [`crate::membrane::contact::ContactPair::power`]).
+    pub contact_power: f64,
     /// (target, source triangle) pairs between different membranes given the
     /// near-singular rule this step: the pair terms beyond the direct sum (0 for one
     /// membrane).

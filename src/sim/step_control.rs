@@ -8,8 +8,11 @@
 //! motion, and of the order of the oscillation itself once a step is unstable, whose
 //! step-to-step velocity change then grows geometrically. The next step is
 //! `dt · clamp(0.9 (tol/ε)^{1/2}, 1/5, 5/4)` (ε ∝ dt²), at most the scene's step. Steps
-//! are not repeated: the estimate only limits the next step, so a run is a deterministic
-//! function of its state and its last step limit.
+//! are not repeated for their error: the estimate only limits the next step, so a run
+//! is a deterministic function of its state and its last step limit. A step is retried
+//! at half its size only when its semi-implicit solve does not converge
+//! ([`IMPLICIT_HALVINGS`]): the system's stiff part, `dt` times the bending stiffness,
+//! grows as `h⁻³`, so that a finer mesh needs a shorter step or more GMRES iterations.
 
 use crate::mesh::Vec3;
 
@@ -18,6 +21,9 @@ const SAFETY: f64 = 0.9;
 /// Largest decrease and increase of the step limit from one step to the next.
 const SHRINK: f64 = 0.2;
 const GROW: f64 = 1.25;
+/// How many times a step whose semi-implicit solve does not converge is halved and
+/// retried before the run fails (under the step control only).
+pub const IMPLICIT_HALVINGS: u32 = 4;
 /// The run fails once the step limit falls below this fraction of `time.dt`.
 pub const SMALLEST_STEP_FRACTION: f64 = 1e-4;
 
