@@ -40,7 +40,8 @@ done
 for level in 3 4; do
     run "y0.5_l${level}_tol2.5e-5" --set vesicle.mesh_level=$level --set time.tolerance=2.5e-5
 done
-# level 5's semi-implicit solve takes 30-90 GMRES iterations a step at time.dt = 2.6e-3
+# level 5 as measured (docs/near-contact.md): its semi-implicit solve took at most 18
+# iterations a step, the cap of 300 a precaution
 [ "$top" -lt 5 ] || run "y0.5_l5" --set vesicle.mesh_level=5 --set solver.implicit_max_iterations=300
 cd "$root"
 cargo run --release --example passage_levels -- "$dir"
