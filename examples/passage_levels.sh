@@ -8,7 +8,7 @@
 #   sh examples/passage_levels.sh [DIR] [TOP]
 #
 # TOP (default 5) is the finest level run; 4 leaves level 5 out.
-# About 40 min on 2 cores for levels 3 and 4, plus about 1.5 h for level 5; a run whose
+# About 40 min on 2 cores for levels 3 and 4, plus about 35 min for level 5 (8.5 GB); a run whose
 # summary DIR/NAME.json exists is not run again, so the script resumes where it stopped.
 # Logs go to DIR (default passage-levels), thinned: states every 10 steps, viewer topics
 # every 100. Needs `vesipair` on PATH (cargo install --path .) or in target/release.
