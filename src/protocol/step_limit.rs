@@ -12,7 +12,7 @@ pub fn step_warning(scene: &Scene) -> Option<String> {
     let limit = measured_limit(integrator, level)?;
     (scene.time.dt > limit).then(|| {
         format!(
-            "time.dt = {:.1e} is above {}'s measured stability limit at mesh level {level}, {limit:.2e} η a³/κ (docs/speed-accuracy.md): the pair stage will most likely stop within its first steps. Take time.integrator = \"sbdf2\" with the step control (the defaults: a level-4 run of the typical case takes about 3.5 min) or time.dt ≤ {:.1e}",
+            "time.dt = {:.1e} is above {}'s measured stability limit at mesh level {level}, {limit:.2e} η a³/κ (docs/speed-accuracy.md): the pair stage will most likely stop within its first steps. Take time.integrator = \"sbdf2\" with the step control (the defaults: a level-4 run of the typical case takes about 2.5 min) or time.dt ≤ {:.1e}",
             scene.time.dt,
             integrator.as_str(),
             0.9 * limit
