@@ -37,6 +37,12 @@ pub enum ConvertError {
         tensions: usize,
         vertices: usize,
     },
+    #[error("mesh topology of vesicle {vesicle} has {generations} face generations for {faces} triangles")]
+    FaceGenerations {
+        vesicle: usize,
+        generations: usize,
+        faces: usize,
+    },
 }
 
 /// `[x0, y0, z0, x1, …]` of vectors.
@@ -66,6 +72,7 @@ pub fn mesh_topology(vesicle: usize, step: u64, v: &Vesicle) -> v1::MeshTopology
         mesh_level: topology.level.unwrap_or(0),
         reference_area: v.reference_area,
         reference_volume: v.reference_volume,
+        face_generation: topology.generation.clone(),
     }
 }
 
@@ -79,6 +86,14 @@ pub fn topology(vesicle: usize, mesh: &v1::MeshTopology) -> Result<Topology, Con
     let mut topology = Topology::from_faces(faces, mesh.vertex_count as usize)
         .map_err(|source| ConvertError::Topology { vesicle, source })?;
     topology.level = Some(mesh.mesh_level).filter(|&l| l > 0);
+    if !mesh.face_generation.is_empty() && mesh.face_generation.len() != topology.n_faces() {
+        return Err(ConvertError::FaceGenerations {
+            vesicle,
+            generations: mesh.face_generation.len(),
+            faces: topology.n_faces(),
+        });
+    }
+    topology.generation = mesh.face_generation.clone();
     Ok(topology)
 }
 
@@ -232,6 +247,26 @@ mod tests {
         assert!(matches!(
             vesicle(1, &mesh, back.mesh.topology.clone(), &short),
             Err(ConvertError::StateSize { vertices: 162, .. })
+        ));
+    }
+
+    /// A locally refined mesh keeps its face generations, and a record whose generations
+    /// do not match its triangles is refused.
+    #[test]
+    fn a_refined_topology_round_trips_with_its_generations() {
+        let v = Vesicle::new(icosphere(2).unwrap());
+        let normals = v.geometry().vertex_normals;
+        let marked: Vec<bool> = (0..v.mesh.topology.n_faces()).map(|f| f < 10).collect();
+        let refined = crate::mesh::refine::refine_marked(&v.mesh, &normals, &marked).unwrap();
+        let v = Vesicle::new(refined.mesh);
+        let mut mesh = mesh_topology(0, 0, &v);
+        let back = topology(0, &mesh).unwrap();
+        assert_eq!(back, *v.mesh.topology);
+        assert!(back.generation.contains(&1));
+        mesh.face_generation.pop();
+        assert!(matches!(
+            topology(0, &mesh),
+            Err(ConvertError::FaceGenerations { vesicle: 0, .. })
         ));
     }
 

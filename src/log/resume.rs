@@ -185,9 +185,9 @@ pub fn resume_point(log: &Log) -> Result<ResumePoint, ReplayError> {
     // the resolution test compares gaps with the mesh of the run's start, as an
     // uninterrupted run does
     let mean_edge = if step == 0 {
-        crate::protocol::largest_mean_edge(&vesicles)
+        crate::protocol::largest_fine_edge(&vesicles)
     } else {
-        crate::protocol::largest_mean_edge(&vesicles_at(log, &g, 0)?)
+        crate::protocol::largest_fine_edge(&vesicles_at(log, &g, 0)?)
     };
     let time = g.states[0][&step].time;
     let stats = stats_until(&g, step);

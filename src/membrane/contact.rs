@@ -114,7 +114,7 @@ pub fn contact_pairs(
             if a == b {
                 continue;
             }
-            let d0 = range.at(geoms[a].mean_edge.max(geoms[b].mean_edge));
+            let d0 = range.at(geoms[a].fine_edge.max(geoms[b].fine_edge));
             if bounding_gap(&vesicles[a], &geoms[a], &vesicles[b], &geoms[b]) > d0 {
                 continue;
             }
@@ -176,7 +176,7 @@ pub fn bounding_gap_about(a: &Vesicle, ca: Vec3, b: &Vesicle, cb: Vec3) -> f64 {
 /// Closest point of the membrane `(positions, topology)` to `p`, searched over the
 /// triangles around the nearest vertex and its neighbours, if that vertex is within
 /// `sqrt(search_sq)`: `(distance, triangle, barycentric weights)`.
-fn closest_point_on(
+pub fn closest_point_on(
     positions: &[Vec3],
     topology: &Topology,
     p: Vec3,

@@ -26,6 +26,25 @@ pub struct Geometry {
     pub centroid: Vec3,
     /// Mean edge length (a).
     pub mean_edge: f64,
+    /// Mean length of the edges between faces of the finest generation (a): the
+    /// resolution of a locally refined mesh where it is finest; `mean_edge` on a mesh
+    /// never refined.
+    pub fine_edge: f64,
+}
+
+/// The mean length of the edges both of whose faces have the mesh's highest generation;
+/// `None` on a mesh never refined.
+fn finest_faces_edge(topology: &Topology, positions: &[Vec3]) -> Option<f64> {
+    let finest = *topology.generation.iter().max()?;
+    let (sum, count) = topology
+        .edges
+        .iter()
+        .zip(&topology.edge_faces)
+        .filter(|(_, f)| f.iter().all(|&f| topology.generation[f] == finest))
+        .fold((0.0, 0usize), |(sum, count), (e, _)| {
+            (sum + (positions[e[0]] - positions[e[1]]).norm(), count + 1)
+        });
+    (count > 0).then(|| sum / count as f64)
 }
 
 impl Geometry {
@@ -70,6 +89,7 @@ impl Geometry {
             .map(|e| (positions[e[0]] - positions[e[1]]).norm())
             .sum::<f64>()
             / topology.edges.len() as f64;
+        let fine_edge = finest_faces_edge(topology, positions).unwrap_or(mean_edge);
         Self {
             area: face_areas.iter().sum(),
             face_areas,
@@ -80,7 +100,18 @@ impl Geometry {
             volume,
             centroid: moment / volume,
             mean_edge,
+            fine_edge,
         }
+    }
+
+    /// The area-weighted mean of vertex values, `Σ_i v_i A_i / A` (the dual areas as
+    /// weights): a membrane's mean velocity when `v` are its vertex velocities.
+    pub fn area_mean(&self, v: &[Vec3]) -> Vec3 {
+        v.iter()
+            .zip(&self.vertex_areas)
+            .map(|(v, a)| v * *a)
+            .sum::<Vec3>()
+            / self.area
     }
 
     /// Reduced volume `ν = 6√π V / A^{3/2}` (1 for a sphere).

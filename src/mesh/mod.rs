@@ -1,6 +1,6 @@
 //! Triangulated closed membranes: connectivity and icosphere construction ([`Topology`],
-//! [`Mesh`]), their geometry ([`geometry`]), their triangles' smooth surfaces ([`patch`])
-//! and the initial vesicle shapes ([`shapes`]).
+//! [`Mesh`]), their geometry ([`geometry`]), their triangles' smooth surfaces ([`patch`]),
+//! local refinement ([`refine`]) and the initial vesicle shapes ([`shapes`]).
 //!
 //! A mesh is a [`Topology`] (shared, immutable connectivity) plus vertex positions in
 //! units of `a`, the volume-equivalent radius. Faces are oriented counter-clockwise seen
@@ -8,6 +8,7 @@
 
 pub mod geometry;
 pub mod patch;
+pub mod refine;
 pub mod shapes;
 
 pub use shapes::{
@@ -45,6 +46,9 @@ pub struct Topology {
     neighbor_list: Vec<usize>,
     /// Subdivision level the mesh was built with, if it is an icosphere.
     pub level: Option<u32>,
+    /// Per face, how many times local refinement split its ancestor into four
+    /// ([`refine`]); empty for a mesh never refined (every face generation 0).
+    pub generation: Vec<u32>,
 }
 
 /// Errors building a topology from a face list.
@@ -141,7 +145,13 @@ impl Topology {
             neighbor_offsets,
             neighbor_list,
             level: None,
+            generation: Vec::new(),
         })
+    }
+
+    /// The refinement generation of face `f` (0 unless locally refined).
+    pub fn face_generation(&self, f: usize) -> u32 {
+        self.generation.get(f).copied().unwrap_or(0)
     }
 
     /// Faces incident to vertex `v`.

@@ -29,15 +29,18 @@ impl Patch {
     /// mesh's vertex normals their own error limits it (on a level-3 icosphere, 10 times
     /// less than the flat sag).
     pub fn curved(corners: [Vec3; 3], normals: [Vec3; 3]) -> Self {
-        let sag = |i: usize, j: usize| {
-            let mean = normals[i] + normals[j];
-            let bow = (corners[j] - corners[i]).dot(&(normals[j] - normals[i])) / 8.0;
-            mean.try_normalize(1e-12).map_or(Vec3::zeros(), |m| m * bow)
-        };
+        let sag = |i: usize, j: usize| edge_sag([corners[i], corners[j]], [normals[i], normals[j]]);
         Self {
             corners,
             sags: [sag(0, 1), sag(1, 2), sag(2, 0)],
         }
+    }
+
+    /// The midpoint of the edge `ends` on the patch of either face it bounds: the chord's
+    /// midpoint plus the edge's sag ([`Patch::curved`]), from the ends and their normals
+    /// alone.
+    pub fn edge_midpoint(ends: [Vec3; 2], normals: [Vec3; 2]) -> Vec3 {
+        (ends[0] + ends[1]) * 0.5 + edge_sag(ends, normals)
     }
 
     /// How far the patch stands out of its flat triangle along `normal` at barycentric
@@ -56,6 +59,14 @@ impl Patch {
             + c[2] * b[2]
             + (s[0] * (b[0] * b[1]) + s[1] * (b[1] * b[2]) + s[2] * (b[2] * b[0])) * 4.0
     }
+}
+
+/// The sag of the edge `ends` with unit normals `normals` at its ends:
+/// `(e · (n₁ − n₀)/8) n̂` (a), `e` the chord and `n̂` the normalised mean normal.
+fn edge_sag(ends: [Vec3; 2], normals: [Vec3; 2]) -> Vec3 {
+    let mean = normals[0] + normals[1];
+    let bow = (ends[1] - ends[0]).dot(&(normals[1] - normals[0])) / 8.0;
+    mean.try_normalize(1e-12).map_or(Vec3::zeros(), |m| m * bow)
 }
 
 #[cfg(test)]

@@ -76,12 +76,7 @@ pub fn settled_sphere_mobility(
     }
     let g = sim.state.vesicles[0].geometry();
     let report = sim.step()?;
-    let mean = report.velocities[0]
-        .iter()
-        .zip(&g.vertex_areas)
-        .map(|(u, a)| u * *a)
-        .sum::<Vec3>()
-        / g.area;
+    let mean = g.area_mean(&report.velocities[0]);
     let e = force.normalize();
     Ok(Mobility {
         mobility: 6.0 * std::f64::consts::PI * mean.dot(&e) / force.norm(),

@@ -154,8 +154,8 @@ pub struct PairSummary {
     pub dt: f64,
     pub mesh_levels: [u32; 2],
     pub reduced_volumes: [f64; 2],
-    /// Largest mean edge length of the two meshes at the start of the run (a; of the same
-    /// meshes for a resumed run).
+    /// Largest mean edge length of the two meshes at the start of the run (a; of their
+    /// finest faces if locally refined; of the same meshes for a resumed run).
     #[serde(default)]
     pub mean_edge: f64,
     /// Whether the close passage was resolved by the meshes: the gap never fell below one
@@ -285,7 +285,8 @@ pub struct PairStart {
     /// Statistics of the steps already taken (empty for a fresh start).
     pub stats: PairStats,
     /// The larger of the two membranes' mean edge lengths at the start of the whole run
-    /// (a): the length a gap must exceed to count as resolved by the meshes.
+    /// (a; of their finest faces if locally refined): the length a gap must exceed to
+    /// count as resolved by the meshes.
     pub mean_edge: f64,
 }
 
@@ -304,18 +305,19 @@ impl PairStart {
         PairStart {
             r12_initial: state.r12(),
             r0,
-            mean_edge: largest_mean_edge(&state.vesicles),
+            mean_edge: largest_fine_edge(&state.vesicles),
             state,
             stats: PairStats::default(),
         }
     }
 }
 
-/// The largest of the membranes' mean edge lengths (a).
-pub fn largest_mean_edge(vesicles: &[crate::membrane::Vesicle]) -> f64 {
+/// The largest of the membranes' finest-face edge lengths (a): their mean edges
+/// unless locally refined ([`crate::mesh::geometry::Geometry::fine_edge`]).
+pub fn largest_fine_edge(vesicles: &[crate::membrane::Vesicle]) -> f64 {
     vesicles
         .iter()
-        .map(|v| v.geometry().mean_edge)
+        .map(|v| v.geometry().fine_edge)
         .fold(0.0, f64::max)
 }
 

@@ -315,7 +315,8 @@ pub(super) fn separate(vesicles: &mut [Vesicle], geoms: &[Geometry], p: &StepPar
     let Some(range) = contact_range(p).filter(|_| vesicles.len() > 1) else {
         return 0;
     };
-    let moved = separate_membranes(vesicles, 0.2 * range.at(largest_mean_edge(geoms)));
+    let fine = geoms.iter().map(|g| g.fine_edge).fold(0.0, f64::max);
+    let moved = separate_membranes(vesicles, 0.2 * range.at(fine));
     if moved > 0 && p.volume_correction {
         for v in vesicles.iter_mut() {
             restore_area_and_volume(v, !p.tension.pin_mean);
