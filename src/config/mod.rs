@@ -288,6 +288,8 @@ pub enum BendingSchemeName {
     Cotangent,
     /// Jülicher's edge-based discretisation.
     Julicher,
+    /// The cotangent scheme with mixed Voronoi dual areas (for locally refined meshes).
+    VoronoiCotangent,
 }
 
 impl BendingSchemeName {
@@ -296,6 +298,7 @@ impl BendingSchemeName {
         match self {
             BendingSchemeName::Cotangent => "cotangent",
             BendingSchemeName::Julicher => "julicher",
+            BendingSchemeName::VoronoiCotangent => "voronoi_cotangent",
         }
     }
 }

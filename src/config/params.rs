@@ -55,6 +55,7 @@ pub fn step_params(scene: &Scene) -> StepParams {
         dt: scene.time.dt,
         bending: match s.bending_scheme {
             BendingSchemeName::Cotangent => BendingScheme::Cotangent,
+            BendingSchemeName::VoronoiCotangent => BendingScheme::VoronoiCotangent,
             BendingSchemeName::Julicher => BendingScheme::Julicher,
         },
         quadrature: QuadratureOptions {

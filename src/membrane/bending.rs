@@ -11,6 +11,9 @@
 //! * [`BendingScheme::Julicher`] (edge-based): per edge the length `l_e` and signed dihedral
 //!   angle `θ_e` (positive when convex), `M_i = ¼ Σ_{e∋i} l_e θ_e` (`≈ H A_i`) and
 //!   `E = 2 Σ_i M_i² / A_i`.
+//! * [`BendingScheme::VoronoiCotangent`]: the cotangent scheme with the mixed Voronoi
+//!   areas `A_i^V` (per non-obtuse triangle `(|e_ij|² cot θ_k + |e_ik|² cot θ_j)/8`, else
+//!   half the triangle to its obtuse corner and a quarter to the others).
 //!
 //! Both [`Bending::energy_and_forces`] implementations return the exact gradient of the
 //! corresponding discrete energy (checked against central finite differences in the tests).
@@ -29,6 +32,11 @@ pub enum BendingScheme {
     /// Jülicher's edge-based scheme built from dihedral angles.
     #[default]
     Julicher,
+    /// The cotangent scheme with mixed Voronoi dual areas (Meyer et al. 2003) in place of
+    /// the barycentric ones: `E = ½ Σ_i |K_i|² / A_i^V`. Its `|K_i|/2A_i^V` is the mean
+    /// curvature to O(h²) on meshes whose triangles differ in size (a locally refined
+    /// one), where the barycentric areas are O(1) off.
+    VoronoiCotangent,
 }
 
 /// Precomputed per-topology data for one scheme.
@@ -57,7 +65,7 @@ impl Bending {
     pub fn new(scheme: BendingScheme, topology: &Topology) -> Self {
         let faces = topology.faces.clone();
         let (hinges, hinge_faces) = match scheme {
-            BendingScheme::Cotangent => (Vec::new(), Vec::new()),
+            BendingScheme::Cotangent | BendingScheme::VoronoiCotangent => (Vec::new(), Vec::new()),
             BendingScheme::Julicher => {
                 let third = |f: &[usize; 3], i: usize, j: usize| -> usize {
                     *f.iter()
@@ -94,7 +102,7 @@ impl Bending {
             "positions do not match the topology"
         );
         match self.scheme {
-            BendingScheme::Cotangent => {
+            BendingScheme::Cotangent | BendingScheme::VoronoiCotangent => {
                 let mut k = vec![Vec3::zeros(); self.n_vertices];
                 let mut area = vec![0.0; self.n_vertices];
                 self.cotangent_vectors(positions, &mut k, &mut area);
@@ -126,23 +134,34 @@ impl Bending {
             "forces do not match the topology"
         );
         match self.scheme {
-            BendingScheme::Cotangent => kappa * self.cotangent_forces(positions, kappa, forces),
+            BendingScheme::Cotangent | BendingScheme::VoronoiCotangent => {
+                kappa * self.cotangent_forces(positions, kappa, forces)
+            }
             BendingScheme::Julicher => kappa * self.julicher_forces(positions, kappa, forces),
         }
     }
 
-    /// Accumulates `K_i = ∂A/∂x_i` and the barycentric dual areas (buffers must be zeroed).
+    /// Accumulates `K_i = ∂A/∂x_i` and the dual areas, barycentric or (for
+    /// [`BendingScheme::VoronoiCotangent`]) mixed Voronoi (buffers must be zeroed).
     fn cotangent_vectors(&self, x: &[Vec3], k: &mut [Vec3], area: &mut [f64]) {
+        let voronoi = self.scheme == BendingScheme::VoronoiCotangent;
         for &[a, b, c] in &self.faces {
             let (xa, xb, xc) = (&x[a], &x[b], &x[c]);
             let (n, af, _) = triangle(xa, xb, xc);
             k[a] += 0.5 * n.cross(&(xc - xb));
             k[b] += 0.5 * n.cross(&(xa - xc));
             k[c] += 0.5 * n.cross(&(xb - xa));
-            let a3 = af / 3.0;
-            area[a] += a3;
-            area[b] += a3;
-            area[c] += a3;
+            if voronoi {
+                let (parts, _) = voronoi_parts([xa, xb, xc], false);
+                for (v, part) in [a, b, c].into_iter().zip(parts) {
+                    area[v] += part;
+                }
+            } else {
+                let a3 = af / 3.0;
+                area[a] += a3;
+                area[b] += a3;
+                area[c] += a3;
+            }
         }
     }
 
@@ -161,6 +180,7 @@ impl Bending {
             *si = -0.5 * k2 / (*si * *si);
         }
         forces.fill(Vec3::zeros());
+        let voronoi = self.scheme == BendingScheme::VoronoiCotangent;
         for &[a, b, c] in &self.faces {
             let (xa, xb, xc) = (&x[a], &x[b], &x[c]);
             let (wa, wb, wc) = (&w[a], &w[b], &w[c]);
@@ -168,8 +188,19 @@ impl Bending {
             // Directional derivative of the unit normal along w (Hessian-vector product).
             let dnn = (wb - wa).cross(&(xc - xa)) + (xb - xa).cross(&(wc - wa));
             let dn = (dnn - nrm * nrm.dot(&dnn)) / len;
-            // The dual-area term ∂E/∂A_f ∇A_f folds into the same cross products.
-            let sf = (s[a] + s[b] + s[c]) / 3.0;
+            // The barycentric dual-area term ∂E/∂A_f ∇A_f folds into the same cross
+            // products; the Voronoi one has gradients of its own.
+            let sf = if voronoi {
+                let (_, grads) = voronoi_parts([xa, xb, xc], true);
+                for (corner, g) in [a, b, c].into_iter().zip(&grads) {
+                    for (v, gv) in [a, b, c].into_iter().zip(g) {
+                        forces[v] -= kappa * s[corner] * gv;
+                    }
+                }
+                0.0
+            } else {
+                (s[a] + s[b] + s[c]) / 3.0
+            };
             let m = dn + sf * nrm;
             let h = -0.5 * kappa;
             forces[a] += h * (m.cross(&(xc - xb)) + nrm.cross(&(wc - wb)));
@@ -262,6 +293,71 @@ impl Bending {
         }
         energy
     }
+}
+
+/// The mixed Voronoi areas of a triangle's corners (Meyer et al. 2003) and, if asked,
+/// their gradients `grads[c][v] = ∂A_c/∂x_v` (a): for a non-obtuse triangle
+/// `A_c = (|x_c − x_i|² cot θ_j + |x_c − x_j|² cot θ_i)/8` (`i, j` the other corners,
+/// `θ` the angles), else half the area to the obtuse corner and a quarter to each other.
+/// Continuous at a right angle; its gradient jumps there.
+fn voronoi_parts(x: [&Vec3; 3], with_gradients: bool) -> ([f64; 3], [[Vec3; 3]; 3]) {
+    let cross = (x[1] - x[0]).cross(&(x[2] - x[0]));
+    let twice = cross.norm();
+    let n = cross / twice;
+    // ∇_v A = ½ n × (x_{v+2} − x_{v+1})
+    let grad_area: [Vec3; 3] = [0, 1, 2].map(|v| 0.5 * n.cross(&(x[(v + 2) % 3] - x[(v + 1) % 3])));
+    let dots: [f64; 3] = [0, 1, 2].map(|k| (x[(k + 1) % 3] - x[k]).dot(&(x[(k + 2) % 3] - x[k])));
+    let mut parts = [0.0; 3];
+    let mut grads = [[Vec3::zeros(); 3]; 3];
+    if let Some(obtuse) = (0..3).find(|&k| dots[k] < 0.0) {
+        for c in 0..3 {
+            let share = if c == obtuse { 0.5 } else { 0.25 };
+            parts[c] = share * 0.5 * twice;
+            if with_gradients {
+                grads[c] = grad_area.map(|g| g * share);
+            }
+        }
+        return (parts, grads);
+    }
+    // cot θ_k = (u·w)/|u × w| with u, w the edges from corner k
+    let cot: [f64; 3] = dots.map(|d| d / twice);
+    for c in 0..3 {
+        let (i, j) = ((c + 1) % 3, (c + 2) % 3);
+        let (to_i, to_j) = (x[c] - x[i], x[c] - x[j]);
+        parts[c] = (to_i.norm_squared() * cot[j] + to_j.norm_squared() * cot[i]) / 8.0;
+    }
+    if !with_gradients {
+        return (parts, grads);
+    }
+    let mut dcot = [[Vec3::zeros(); 3]; 3];
+    for k in 0..3 {
+        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+        let (u, w) = (x[i] - x[k], x[j] - x[k]);
+        let mut ddot = [Vec3::zeros(); 3];
+        ddot[i] = w;
+        ddot[j] = u;
+        ddot[k] = -(u + w);
+        for v in 0..3 {
+            dcot[k][v] = (ddot[v] * twice - grad_area[v] * (2.0 * dots[k])) / (twice * twice);
+        }
+    }
+    for c in 0..3 {
+        let (i, j) = ((c + 1) % 3, (c + 2) % 3);
+        let (to_i, to_j) = (x[c] - x[i], x[c] - x[j]);
+        let (li, lj) = (to_i.norm_squared(), to_j.norm_squared());
+        for v in 0..3 {
+            let mut g = dcot[j][v] * li + dcot[i][v] * lj;
+            if v == c {
+                g += (to_i * cot[j] + to_j * cot[i]) * 2.0;
+            } else if v == i {
+                g -= to_i * (cot[j] * 2.0);
+            } else {
+                g -= to_j * (cot[i] * 2.0);
+            }
+            grads[c][v] = g / 8.0;
+        }
+    }
+    (parts, grads)
 }
 
 #[cfg(test)]

@@ -5,7 +5,11 @@ use super::*;
 use crate::mesh::{ellipsoid, icosphere, Mesh};
 use std::f64::consts::PI;
 
-const SCHEMES: [BendingScheme; 2] = [BendingScheme::Cotangent, BendingScheme::Julicher];
+const SCHEMES: [BendingScheme; 3] = [
+    BendingScheme::Cotangent,
+    BendingScheme::Julicher,
+    BendingScheme::VoronoiCotangent,
+];
 const ELL_AXES: [f64; 3] = [1.4, 1.0, 0.8];
 const SPHEROID_AXES: [f64; 3] = [1.3575, 0.8583, 0.8583];
 
@@ -475,6 +479,7 @@ fn bending_accuracy_table() {
     let name = |s: BendingScheme| match s {
         BendingScheme::Cotangent => "cotangent",
         BendingScheme::Julicher => "julicher",
+        BendingScheme::VoronoiCotangent => "voronoi_cotangent",
     };
     println!("\nRelative energy error |E_h − E|/E and cost of one energy_and_forces call");
     println!("| level | N | scheme | sphere | ellipsoid | spheroid | µs/call |");
