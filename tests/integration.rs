@@ -6,6 +6,7 @@ mod foxglove_layout;
 mod layers;
 mod near_sphere;
 mod recording;
+mod refinement;
 mod runs;
 mod stability;
 mod stokes_sphere;

@@ -195,6 +195,13 @@ pub struct Pair {
     pub z0: f64,
     /// The run ends when the x component of R12 reaches this value (a); > x0.
     pub x_end: f64,
+    /// Levels of local refinement of each membrane where it faces the other during the
+    /// passage, 0..=2 (0: none); `vesicle.mesh_level` plus this is at most 5.
+    pub refine_levels: u32,
+    /// Angular half-width of the refined band about the path of the other membrane's
+    /// direction (degrees), in (0, 90]; each further level narrows it by two of its
+    /// coarser edges.
+    pub refine_width: f64,
 }
 
 impl Default for Pair {
@@ -204,6 +211,8 @@ impl Default for Pair {
             y0: 0.5,
             z0: 0.0,
             x_end: 10.0,
+            refine_levels: 0,
+            refine_width: 40.0,
         }
     }
 }

@@ -247,6 +247,13 @@ fn invalid_values_name_field_and_value() {
         "solver.preconditioner_refresh",
         "0",
     );
+    assert_invalid(&["pair.refine_levels=3"], "pair.refine_levels", "3");
+    assert_invalid(
+        &["vesicle.mesh_level=5", "pair.refine_levels=1"],
+        "pair.refine_levels",
+        "1",
+    );
+    assert_invalid(&["pair.refine_width=0"], "pair.refine_width", "0");
     assert_invalid(&["guard.max_velocity=0"], "guard.max_velocity", "0");
     assert_invalid(
         &["guard.min_angle_degrees=60"],

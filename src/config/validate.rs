@@ -80,6 +80,23 @@ impl Scene {
             |v| v > p.x0,
         )?;
 
+        let finest = self.vesicle(0).mesh_level.max(self.vesicle(1).mesh_level);
+        int(
+            "pair.refine_levels",
+            p.refine_levels.into(),
+            &format!(
+                "0..=2 with vesicle.mesh_level + pair.refine_levels <= {MAX_RUN_LEVEL}: at most {} at mesh level {finest}",
+                MAX_RUN_LEVEL.saturating_sub(finest).min(2)
+            ),
+            |v| v <= 2 && finest + v as u32 <= MAX_RUN_LEVEL,
+        )?;
+        finite(
+            "pair.refine_width",
+            p.refine_width,
+            "(0, 90] degrees",
+            |v| v > 0.0 && v <= 90.0,
+        )?;
+
         finite("time.dt", self.time.dt, "> 0", |v| v > 0.0)?;
         finite("time.contact_dt", self.time.contact_dt, ">= 0", |v| {
             v >= 0.0

@@ -3,6 +3,7 @@
 
 pub mod cache;
 pub mod contact_sensitivity;
+pub mod facing;
 pub mod mobility;
 pub mod step_limit;
 
@@ -51,16 +52,28 @@ pub fn place_pair(first: &Vesicle, second: &Vesicle, r12: Vec3) -> State {
     State::initial(vec![a, b])
 }
 
-/// The start of a fresh pair run: copies of the two relaxed vesicles placed at the
-/// scene's `R12 = (pair.x0, pair.y0, pair.z0)` (a) by [`place_pair`], checked not to
-/// overlap. Every pair run starts here.
+/// The start of a fresh pair run: copies of the two relaxed vesicles, refined where they
+/// will face each other if `pair.refine_levels > 0` ([`facing`]), placed at the scene's
+/// `R12 = (pair.x0, pair.y0, pair.z0)` (a) by [`place_pair`], checked not to overlap.
+/// Every pair run starts here.
 pub fn start_pair(
     scene: &Scene,
     first: &Vesicle,
     second: &Vesicle,
 ) -> Result<PairStart, OverlapError> {
     let r12 = Vec3::new(scene.pair.x0, scene.pair.y0, scene.pair.z0);
-    let state = place_pair(first, second, r12);
+    let refine = |v: &Vesicle, index: usize| -> Vesicle {
+        let p = &scene.pair;
+        match facing::FacingPath::new(r12, index) {
+            Some(path) if p.refine_levels > 0 => {
+                // refining a closed manifold mesh gives one: a failure is a bug
+                facing::refine_facing(v, path, p.refine_levels, p.refine_width)
+                    .expect("a refined closed mesh")
+            }
+            _ => v.clone(),
+        }
+    };
+    let state = place_pair(&refine(first, 0), &refine(second, 1), r12);
     check_no_overlap(&state)?;
     if let Some(wall) = imposed_flow(scene).wall() {
         check_clear_of_wall(&state, &wall)?;

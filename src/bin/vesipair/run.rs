@@ -11,7 +11,7 @@ use vesipair::log::format::{topics, RunStatus, REASON_KEY, SUMMARY_RECORD};
 use vesipair::log::reader::{Log, Selection};
 use vesipair::log::resume::{resume_point, ResumePoint};
 use vesipair::log::writer::{summary_record, LogLevel, Recorder, TensionColors};
-use vesipair::protocol::{cache, step_limit};
+use vesipair::protocol::{cache, facing, step_limit};
 use vesipair::protocol::{run_pair, start_pair, PairStart, PairSummary, RunError};
 use vesipair::sim::relax::RelaxOutcome;
 
@@ -307,8 +307,11 @@ pub(crate) fn cmd_run(
     check_optional_output("--json", json)?;
     let dir = work.checked_cache_dir()?;
     init_threads(scene.solver.threads)?;
-    let step_warning = step_limit::step_warning(&scene);
-    if let Some(w) = &step_warning {
+    let warnings: Vec<String> = step_limit::step_warning(&scene)
+        .into_iter()
+        .chain(facing::refinement_warning(&scene))
+        .collect();
+    for w in &warnings {
         eprintln!("warning: {w}");
     }
     let first = relaxed(&scene, 0, &dir, work.quiet, false)?;
@@ -322,7 +325,7 @@ pub(crate) fn cmd_run(
     }
     let start = start_pair(&scene, &first.vesicle, &second.vesicle)?;
     let mut recorder = Recorder::start_run(out, &scene, &start)?;
-    if let Some(w) = &step_warning {
+    for w in &warnings {
         recorder.log(LogLevel::Warning, start.state.step, start.state.time, w);
     }
     let outputs = Outputs {
