@@ -122,7 +122,7 @@ impl Refined {
 mod tests {
     use super::refine_marked;
     use crate::mesh::geometry::{min_angle, Geometry};
-    use crate::mesh::icosphere;
+    use crate::mesh::{icosphere, Vec3};
 
     /// Refining the faces of a level-2 icosphere within 40° of the +y axis, then those
     /// within 25° once more: the result is a closed manifold whose new vertices lie on
@@ -177,6 +177,4 @@ mod tests {
             "Euler characteristic of a sphere"
         );
     }
-
-    use crate::mesh::Vec3;
 }

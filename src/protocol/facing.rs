@@ -50,8 +50,9 @@ impl FacingPath {
 /// after the first narrows the band by two of the edges it splits, so that its closure
 /// stays inside the band the pass before refined. New vertices sit on the curved patches
 /// of the vertex normals and take the mean tension of their edge's ends. Then the new
-/// vertices and their old neighbours are smoothed ([`smooth_tangentially`],
-/// [`SMOOTHING_SWEEPS`] sweeps), which removes the split triangles' obtuse angles; the
+/// vertices and their old neighbours are smoothed on the coarse mesh's curved patches
+/// ([`smooth_on_surface`], [`SMOOTHING_SWEEPS`] sweeps), which removes the split
+/// triangles' obtuse angles; the
 /// reference area and volume become the refined mesh's.
 pub fn refine_facing(
     vesicle: &Vesicle,
@@ -99,10 +100,11 @@ pub fn refine_facing(
     Ok(v)
 }
 
-/// Sweeps of [`smooth_on_surface`] after a refinement: on a refined sphere five take the
-/// spurious swimming speed the refinement's irregular triangles give the bending force
-/// from 0.13 to about 2.5e-3 κ/(η a²) with `bending_scheme = "voronoi_cotangent"`
-/// (docs/near-contact.md).
+/// Sweeps of [`smooth_on_surface`] after a refinement: on a level-3 sphere refined once,
+/// with `bending_scheme = "voronoi_cotangent"`, five took the spurious swimming speed
+/// the split triangles give the bending force at rest from 0.13 to 0.075 κ/(η a²); the
+/// rest is the patches' own 1e-4 a error (on the sphere itself: 2.8e-3;
+/// docs/near-contact.md).
 pub const SMOOTHING_SWEEPS: usize = 5;
 
 /// The curved patches ([`Patch::curved`]) of a mesh's faces with its vertex normals: the
