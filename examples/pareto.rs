@@ -14,12 +14,15 @@
 //! configuration labelled `reference` (level 3, AB2, dt = 5e-5, f64 sums): the most accurate
 //! level-3 run affordable here. Its distance
 //! from the Richardson extrapolation of Euler at dt = 1e-4 and 5e-5 is printed as a
-//! check. Level-3 errors are time-discretisation and precision errors only: the level-3
-//! to level-4 difference (about 2 % at this close passage, docs/solver-core.md) is not in
-//! them. Writes `OUT.csv` and `OUT.svg` (|error| against seconds on log axes, the default
-//! choice marked). `--keep` takes the configurations not named by `--only` (the reference
-//! included) from the existing `OUT.csv` instead of dropping them; `--replot` runs nothing
-//! and redraws `OUT.svg` from the existing `OUT.csv`.
+//! check. Level-3 errors against it are time-discretisation and precision errors only.
+//! The whole error a user gets is against the mesh-resolved Δy, level 5's
+//! (docs/results/passage_levels.csv, examples/passage_levels.sh), which the configuration
+//! `L4_sbdf2_tol1e-4` (level 4 with the defaults) puts beside level 3's. Writes `OUT.csv`,
+//! `OUT.svg` (|error| against the level-3 reference, against seconds on log axes, the
+//! default choice marked) and `OUT_mesh.svg` (the same against level 5). `--keep` takes
+//! the configurations not named by `--only` (the reference included) from the existing
+//! `OUT.csv` instead of dropping them; `--replot` runs nothing and redraws both charts
+//! from the existing `OUT.csv`.
 use anyhow::{bail, Context, Result};
 use vesipair::config::Scene;
 use vesipair::plot::{Axis, Chart, Scale, Series};
@@ -215,6 +218,11 @@ const CONFIGS: &[Config] = &[
             "time.dt=1e-2",
             "time.tolerance=3e-4",
         ],
+    },
+    Config {
+        label: "L4_sbdf2_tol1e-4",
+        group: "level 4, the defaults",
+        sets: &["vesicle.mesh_level=4", "time.tolerance=1e-4"],
     },
     Config {
         label: "L2_ab2_dt4e-4",
@@ -418,26 +426,81 @@ fn main() -> Result<()> {
     if !replot {
         std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
     }
-    let chart = pareto_chart(&results, reference, default_label);
-    std::fs::write(format!("{out}.svg"), chart.to_svg())
+    let time_chart = pareto_chart(
+        &results,
+        (
+            reference,
+            format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
+        ),
+        "Error in Δy against pair-stage wall time (reference case, 2 cores)",
+        default_label,
+    );
+    std::fs::write(format!("{out}.svg"), time_chart.to_svg())
         .with_context(|| format!("writing {out}.svg"))?;
+    let level5 = level5_delta_y()?;
+    let mesh_chart = pareto_chart(
+        &results,
+        (
+            level5,
+            format!("Δy_ref = {level5:.6} a: level 5, the mesh-resolved value ({LEVELS_CSV})"),
+        ),
+        "Error in Δy against level 5's, the error a user gets (reference case, 2 cores)",
+        default_label,
+    );
+    std::fs::write(format!("{out}_mesh.svg"), mesh_chart.to_svg())
+        .with_context(|| format!("writing {out}_mesh.svg"))?;
+    for r in &results {
+        println!(
+            "{:<24} against level 5: {:+.3} %",
+            r.label,
+            100.0 * (r.delta_y / level5 - 1.0)
+        );
+    }
     if replot {
-        println!("wrote {out}.svg from {out}.csv");
+        println!("wrote {out}.svg and {out}_mesh.svg from {out}.csv");
     } else {
-        println!("wrote {out}.csv and {out}.svg");
+        println!("wrote {out}.csv, {out}.svg and {out}_mesh.svg");
     }
     Ok(())
 }
 
-/// Error in Δy against the pair stage's wall time, both on log axes: one dashed series per
-/// group of method choices, and the default choice in red.
-fn pareto_chart(results: &[Outcome], reference: f64, default_label: &str) -> Chart {
+/// The level study's table (examples/passage_levels.rs).
+const LEVELS_CSV: &str = "docs/results/passage_levels.csv";
+
+/// Δy of the reference case at level 5 (run `y0.5_l5` of [`LEVELS_CSV`]), the first level
+/// that resolves its close passage: the value the chart of the whole error is drawn against.
+fn level5_delta_y() -> Result<f64> {
+    let text =
+        std::fs::read_to_string(LEVELS_CSV).with_context(|| format!("reading {LEVELS_CSV}"))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().context("an empty table")?.split(',').collect();
+    let column = header
+        .iter()
+        .position(|h| *h == "delta_y")
+        .context("no delta_y column")?;
+    let row = lines.find(|l| l.starts_with("y0.5_l5,")).with_context(|| {
+        format!("{LEVELS_CSV} has no row y0.5_l5 (run examples/passage_levels.sh)")
+    })?;
+    let field = row.split(',').nth(column).context("a short row")?;
+    Ok(field.parse()?)
+}
+
+/// Error in Δy against `reference` (its value and a note naming it) and the pair stage's
+/// wall time, both on log axes: one dashed series per group of method choices, and the
+/// default choice in red.
+fn pareto_chart(
+    results: &[Outcome],
+    (reference, reference_note): (f64, String),
+    title: &str,
+    default_label: &str,
+) -> Chart {
     let point = |r: &Outcome| {
         let e = ((r.delta_y - reference).abs() / reference).max(1e-6);
         (r.seconds, e)
     };
     let colors = [
         "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf", "#e377c2", "#7f7f7f",
+        "#bcbd22", "#393b79",
     ];
     let mut groups: Vec<&str> = Vec::new();
     for r in results.iter().filter(|r| r.label != "reference") {
@@ -461,7 +524,7 @@ fn pareto_chart(results: &[Outcome], reference: f64, default_label: &str) -> Cha
     }
     let points: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.clone()).collect();
     Chart {
-        title: "Error in Δy against pair-stage wall time (reference case, 2 cores)".into(),
+        title: title.into(),
         x: Axis::framing(
             "pair-stage wall time (s)",
             Scale::Log,
@@ -470,7 +533,7 @@ fn pareto_chart(results: &[Outcome], reference: f64, default_label: &str) -> Cha
         y: Axis::framing("|Δy/Δy_ref − 1|", Scale::Log, points.iter().map(|p| p.1)),
         series,
         notes: vec![
-            format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
+            reference_note,
             "errors below 10⁻⁶ drawn at 10⁻⁶".into(),
             "fixed steps unless a tolerance is named; contact_dt: the step within 3 mean edges"
                 .into(),
