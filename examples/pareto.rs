@@ -426,29 +426,29 @@ fn main() -> Result<()> {
     if !replot {
         std::fs::write(format!("{out}.csv"), csv).with_context(|| format!("writing {out}.csv"))?;
     }
-    let time_chart = pareto_chart(
-        &results,
-        (
-            reference,
-            format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
-        ),
-        "Error in Δy against pair-stage wall time (reference case, 2 cores)",
-        default_label,
-    );
-    std::fs::write(format!("{out}.svg"), time_chart.to_svg())
-        .with_context(|| format!("writing {out}.svg"))?;
     let level5 = level5_delta_y()?;
-    let mesh_chart = pareto_chart(
-        &results,
+    let charts = [
         (
-            level5,
-            format!("Δy_ref = {level5:.6} a: level 5, the mesh-resolved value ({LEVELS_CSV})"),
+            format!("{out}.svg"),
+            (
+                reference,
+                format!("Δy_ref = {reference:.6} a (level 3, AB2, dt = 5e-5)"),
+            ),
+            "Error in Δy against pair-stage wall time (reference case, 2 cores)",
         ),
-        "Error in Δy against level 5's, the error a user gets (reference case, 2 cores)",
-        default_label,
-    );
-    std::fs::write(format!("{out}_mesh.svg"), mesh_chart.to_svg())
-        .with_context(|| format!("writing {out}_mesh.svg"))?;
+        (
+            format!("{out}_mesh.svg"),
+            (
+                level5,
+                format!("Δy_ref = {level5:.6} a: level 5, the mesh-resolved value ({LEVELS_CSV})"),
+            ),
+            "Error in Δy against level 5's, the error a user gets (reference case, 2 cores)",
+        ),
+    ];
+    for (path, against, title) in charts {
+        let chart = pareto_chart(&results, against, title, default_label);
+        std::fs::write(&path, chart.to_svg()).with_context(|| format!("writing {path}"))?;
+    }
     for r in &results {
         println!(
             "{:<24} against level 5: {:+.3} %",
