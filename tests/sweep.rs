@@ -153,6 +153,17 @@ fn a_tiny_sweep_shards_resumes_and_integrates() {
         "{out}"
     );
     assert!(err.contains("not complete"), "{err}");
+    // --status reads the same from the files: 3 complete, the interrupted one stopped
+    let status = ok(
+        sweep(&dir, &["--status"]).output().expect("spawn"),
+        "--status",
+    );
+    println!("{status}");
+    assert!(
+        status.contains("3 complete, 0 running") && status.contains("1 stopped"),
+        "{status}"
+    );
+    assert!(status.contains("ETA ≈"), "{status}");
 
     // the whole sweep again, with no lattice options: reuses the manifest, skips the
     // finished points without touching their logs, resumes the interrupted one

@@ -668,6 +668,7 @@ pub use integrator::{measured_limit, IntegratorName};
 mod mesh_volume;
 pub use mesh_volume::MeshReducedVolume;
 mod overrides;
+pub use overrides::key_is_given;
 use overrides::{apply_override, check_keys, schema};
 mod params;
 pub use params::{

@@ -165,3 +165,24 @@ pub(super) fn apply_override(
     doc.insert(leaf.to_string(), value);
     Ok(())
 }
+
+/// Whether `key` (dotted, e.g. `record.every`) is given explicitly: present in the scene
+/// TOML `text` (if any) or set by one of `overrides` (`key=value`).
+pub fn key_is_given(key: &str, text: Option<&str>, overrides: &[String]) -> bool {
+    let in_overrides = overrides
+        .iter()
+        .any(|o| o.split_once('=').is_some_and(|(k, _)| k.trim() == key));
+    let in_text = text
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|table| {
+            let mut level = Some(&table);
+            let mut found = false;
+            for part in key.split('.') {
+                let value = level.and_then(|t| t.get(part));
+                found = value.is_some();
+                level = value.and_then(toml::Value::as_table);
+            }
+            found
+        });
+    in_overrides || in_text
+}

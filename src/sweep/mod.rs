@@ -33,6 +33,7 @@
 mod error;
 mod manifest;
 mod point_action;
+mod progress;
 mod request;
 mod shard;
 mod spec;
@@ -41,7 +42,11 @@ pub use crate::lattice::{Rect, Region};
 pub use error::SweepError;
 pub use manifest::{Manifest, SweepPoint, MANIFEST_FILE, MANIFEST_FORMAT, POINTS_DIR, SCENE_FILE};
 pub use point_action::{action, Action, PointState};
-pub use request::{open_or_create, parse_list, parse_regions, parse_spacing, SpecRequest};
+pub use progress::{format_duration, PointProgress, SweepProgress};
+pub use request::{
+    base_scene, open_or_create, parse_list, parse_regions, parse_spacing, thin_recording,
+    SpecRequest, THINNED_RECORDING_KEYS,
+};
 pub use shard::Shard;
 pub use spec::{trapezoid_weights, LatticeSpec, Node};
 

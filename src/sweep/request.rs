@@ -6,7 +6,46 @@ use std::path::Path;
 use std::str::FromStr;
 
 use super::{LatticeSpec, Manifest, Region, SweepError};
-use crate::config::Scene;
+use crate::config::{key_is_given, Scene};
+
+/// The recording keys a sweep thins unless the base scene gives them.
+pub const THINNED_RECORDING_KEYS: [&str; 2] = ["record.every", "record.viz_every"];
+
+/// Thins the recording of a sweep's points: the per-vesicle states and the viewer topics
+/// every `record.checkpoint_every` steps (the checkpoints a run resumes from, so resuming
+/// stays bitwise) instead of every step and every 10 steps, for the keys of
+/// [`THINNED_RECORDING_KEYS`] that `given` says the user did not set. `/pair` and
+/// `/solver`, which the offline tools integrate, stay every step. A level-3 state is
+/// about 73 kB a step; thinned, a y0 = 0.1 a point from |x| = 80 a is about 1 kB a step.
+pub fn thin_recording(scene: &mut Scene, given: impl Fn(&str) -> bool) {
+    let every = scene.record.checkpoint_every;
+    if !given(THINNED_RECORDING_KEYS[0]) {
+        scene.record.every = every;
+    }
+    if !given(THINNED_RECORDING_KEYS[1]) {
+        scene.record.viz_every = every;
+    }
+}
+
+/// The base scene of a sweep: the scene file `path` (or the default scene) with
+/// `overrides`, its recording thinned ([`thin_recording`]) where neither gives the keys.
+pub fn base_scene(path: Option<&Path>, overrides: &[String]) -> Result<Scene, SweepError> {
+    let (mut scene, text) = match path {
+        Some(p) => {
+            let scene = Scene::from_file(p, overrides).map_err(SweepError::BaseScene)?;
+            // read again only to see which keys it gives (from_file has read it once)
+            (scene, std::fs::read_to_string(p).ok())
+        }
+        None => (
+            Scene::from_toml_str(Scene::DEFAULT_TOML, overrides).map_err(SweepError::BaseScene)?,
+            None,
+        ),
+    };
+    thin_recording(&mut scene, |key| {
+        key_is_given(key, text.as_deref(), overrides)
+    });
+    Ok(scene)
+}
 
 /// Parses `A,B` into regions (sorted, without repeats).
 pub fn parse_regions(text: &str) -> Result<Vec<Region>, SweepError> {
@@ -190,9 +229,7 @@ pub fn open_or_create(
         Err(SweepError::NoManifest { .. }) => {
             let base = match scene {
                 Some(s) => s.clone(),
-                None => {
-                    Scene::from_toml_str(Scene::DEFAULT_TOML, &[]).map_err(SweepError::BaseScene)?
-                }
+                None => base_scene(None, &[])?,
             };
             let m = Manifest::new(request.resolve(&base), &base)?;
             m.save(dir)?;

@@ -246,3 +246,26 @@ fn actions_follow_the_state_of_each_log() {
     );
     assert_eq!(action(&PointState::Failed("x".into()), true), Action::Run);
 }
+
+#[test]
+fn a_sweep_thins_the_recording_unless_the_scene_gives_it() {
+    let checkpoint = scene().record.checkpoint_every;
+    let thinned = base_scene(None, &[]).expect("default base scene");
+    assert_eq!(thinned.record.every, checkpoint);
+    assert_eq!(thinned.record.viz_every, checkpoint);
+    // a --set keeps its value; the other key is still thinned
+    let set = base_scene(None, &["record.every=1".to_string()]).expect("with --set");
+    assert_eq!((set.record.every, set.record.viz_every), (1, checkpoint));
+    // so does a key the scene file gives
+    let path = std::env::temp_dir().join(format!("vesipair-thin-{}.toml", std::process::id()));
+    std::fs::write(&path, "[record]\nviz_every = 7\ncheckpoint_every = 50\n").expect("write");
+    let file = base_scene(Some(&path), &[]).expect("from file");
+    let _ = std::fs::remove_file(&path);
+    assert_eq!((file.record.every, file.record.viz_every), (50, 7));
+    // a key named only in a comment or another table is not given
+    assert!(!crate::config::key_is_given(
+        "record.every",
+        Some("# record.every = 3\n[time]\nevery = 2\n"),
+        &[]
+    ));
+}

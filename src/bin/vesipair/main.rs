@@ -7,6 +7,7 @@ mod progress;
 mod run;
 mod sweep;
 mod sweep_runner;
+mod sweep_status;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
@@ -214,6 +215,9 @@ pub(crate) fn init_threads(threads: usize) -> Result<()> {
 /// reaches the children (their logs end as interrupted) and starts no further points.
 fn cmd_sweep(args: &sweep::SweepArgs) -> Result<()> {
     install_interrupt_handler()?;
+    if args.status {
+        return sweep::print_status(args).map_err(Into::into);
+    }
     if let (Some(dir), false) = (&args.cache_dir, args.dry_run) {
         check_output_dir("--cache-dir", dir)?;
     }

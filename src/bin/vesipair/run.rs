@@ -68,7 +68,8 @@ pub(crate) fn print_relaxed(scene: &Scene, index: usize, o: &RelaxOutcome) -> Re
     Ok(())
 }
 
-/// Set by Ctrl-C: the run ends its current step, finishes the log and exits non-zero.
+/// Set by Ctrl-C or SIGTERM (what `scancel` and a Slurm time limit send): the run ends
+/// its current step, finishes the log and exits non-zero.
 pub(crate) static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 pub(crate) fn install_interrupt_handler() -> Result<()> {
@@ -81,7 +82,7 @@ pub(crate) fn install_interrupt_handler() -> Result<()> {
             "\ninterrupt: finishing the current step and the log (Ctrl-C again to exit at once)"
         );
     })
-    .context("cannot install the Ctrl-C handler")
+    .context("cannot install the Ctrl-C and SIGTERM handler")
 }
 
 pub(crate) fn print_summary(summary: &PairSummary) {

@@ -2,11 +2,13 @@
 //! manifest, pick the shard, run the points, report.
 
 use crate::sweep_runner::{run_sweep, RunOptions, Tally};
+use crate::sweep_status::read_progress;
 use std::path::PathBuf;
 use vesipair::cli::{count, number};
 use vesipair::config::Scene;
 use vesipair::sweep::{
-    open_or_create, parse_list, parse_regions, parse_spacing, Shard, SpecRequest, SweepError,
+    base_scene, open_or_create, parse_list, parse_regions, parse_spacing, Manifest, Shard,
+    SpecRequest, SweepError,
 };
 
 /// Options of `vesipair sweep` (lengths in a, the volume-equivalent radius).
@@ -73,6 +75,11 @@ pub struct SweepArgs {
     /// Write (or check) the manifest and list the points; run nothing.
     #[arg(long)]
     pub dry_run: bool,
+    /// Print how far the existing sweep in DIR has got — points by state, steps done
+    /// against the estimate, wall time per step and an ETA — read from its files alone
+    /// (so also for a sweep running elsewhere, e.g. on a cluster); run nothing.
+    #[arg(long, conflicts_with = "dry_run")]
+    pub status: bool,
     /// Directory of the relaxed-vesicle cache passed to the runs
     /// [default: $VESIPAIR_CACHE or ~/.cache/vesipair].
     #[arg(long, value_name = "DIR")]
@@ -101,16 +108,13 @@ impl SweepArgs {
         })
     }
 
-    /// The base scene, if one was given (`--scene` or `--set`).
+    /// The base scene, if one was given (`--scene` or `--set`), its recording thinned
+    /// where it does not give the keys (`thin_recording`).
     pub fn scene(&self) -> Result<Option<Scene>, SweepError> {
         if self.scene.is_none() && self.set.is_empty() {
             return Ok(None);
         }
-        let s = match &self.scene {
-            Some(path) => Scene::from_file(path, &self.set),
-            None => Scene::from_toml_str(Scene::DEFAULT_TOML, &self.set),
-        };
-        s.map(Some).map_err(SweepError::BaseScene)
+        base_scene(self.scene.as_deref(), &self.set).map(Some)
     }
 
     /// The shard: `--shard`, else a SLURM array task, else the whole sweep.
@@ -123,6 +127,22 @@ impl SweepArgs {
             ),
         }
     }
+}
+
+/// `vesipair sweep DIR --status`: the progress of the shard (all points unless a shard
+/// is given), read from the sweep's files.
+pub fn print_status(args: &SweepArgs) -> Result<(), SweepError> {
+    let manifest = Manifest::load(&args.dir)?;
+    let shard = args.shard()?;
+    let dt = manifest.scene()?.time.dt;
+    let progress = read_progress(&args.dir, &manifest, shard, dt);
+    println!(
+        "sweep {} (shard {shard}): {}",
+        args.dir.join(vesipair::sweep::MANIFEST_FILE).display(),
+        count(progress.points, "point", "points")
+    );
+    print!("{}", progress.report());
+    Ok(())
 }
 
 /// `vesipair sweep`: creates or reuses the manifest, runs the shard's points (children of

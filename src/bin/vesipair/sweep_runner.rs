@@ -7,17 +7,20 @@
 //! `points/<id>.json` (the summary of a completed run) and `points/<id>.failed` (the
 //! error of a failed run, so that it is not retried without `--retry-failed`).
 
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::sweep_status::read_progress;
+use indicatif::ProgressBar;
 use std::collections::{BTreeSet, VecDeque};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use vesipair::log::format::RunStatus;
 use vesipair::log::reader::Log;
 use vesipair::sweep::{
-    action, Action, Manifest, PointState, Shard, SweepError, SweepPoint, SCENE_FILE,
+    action, format_duration, Action, Manifest, PointState, Shard, SweepError, SweepPoint,
+    SCENE_FILE,
 };
 
 /// How to run a sweep.
@@ -285,6 +288,39 @@ fn run_point(opts: &RunOptions, point: &SweepPoint, act: Action) -> Outcome {
     }
 }
 
+/// Keeps the bar current until `finished`: every few seconds the shard's progress is
+/// read from its files (`read_progress`); the ETA is the remaining steps at this
+/// invocation's rate of steps.
+fn monitor(bar: &ProgressBar, manifest: &Manifest, opts: &RunOptions, finished: &AtomicBool) {
+    const REFRESH: Duration = Duration::from_secs(5);
+    let Ok(scene) = manifest.scene() else { return };
+    let dt = scene.time.dt;
+    let clock = Instant::now();
+    let mut at_start = None;
+    let mut last = None::<Instant>;
+    while !finished.load(Ordering::SeqCst) {
+        if last.is_none_or(|t| t.elapsed() >= REFRESH) {
+            last = Some(Instant::now());
+            let p = read_progress(&opts.dir, manifest, opts.shard, dt);
+            let start = *at_start.get_or_insert(p.steps_done);
+            bar.set_length(p.steps_estimated.max(1.0) as u64);
+            bar.set_position(p.steps_done);
+            let rate = p.steps_done.saturating_sub(start) as f64 / clock.elapsed().as_secs_f64();
+            let remaining = (p.steps_estimated - p.steps_done as f64).max(0.0);
+            let eta = if rate > 0.0 {
+                format_duration(remaining / rate)
+            } else {
+                "…".to_string()
+            };
+            bar.set_message(format!(
+                "{}/{} points complete, {} running | ETA ≈ {eta}",
+                p.complete, p.points, p.running
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
 /// Runs the points of `opts.shard`; `keep_going` is polled before each point starts
 /// (false: start no more, e.g. after Ctrl-C, which also reaches the children).
 pub fn run_sweep(
@@ -317,38 +353,38 @@ pub fn run_sweep(
     if !todo.is_empty() {
         prerelax(manifest, opts, &todo)?;
     }
-    let bar = if opts.quiet {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::new(queue.len() as u64);
-        b.set_style(
-            ProgressStyle::with_template(
-                "sweep [{elapsed_precise}] [{bar:30}] {pos}/{len} points ETA {eta} {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        b
-    };
+    let bar = crate::progress::bar(
+        opts.quiet,
+        1,
+        "sweep [{elapsed_precise}] [{bar:30}] {pos}/{len} steps | {msg}",
+    );
     let queue = Mutex::new(queue);
     let results = Mutex::new(Vec::new());
     let jobs = opts.jobs.max(1);
+    let finished = AtomicBool::new(false);
     std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| loop {
-                if !keep_going() {
-                    break;
-                }
-                let next = queue.lock().ok().and_then(|mut q| q.pop_front());
-                let Some((point, act)) = next else { break };
-                bar.set_message(point.id.clone());
-                let outcome = run_point(opts, point, act);
-                bar.inc(1);
-                if let Ok(mut r) = results.lock() {
-                    r.push((point.id.clone(), outcome));
-                }
-            });
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                s.spawn(|| loop {
+                    if !keep_going() {
+                        break;
+                    }
+                    let next = queue.lock().ok().and_then(|mut q| q.pop_front());
+                    let Some((point, act)) = next else { break };
+                    let outcome = run_point(opts, point, act);
+                    if let Ok(mut r) = results.lock() {
+                        r.push((point.id.clone(), outcome));
+                    }
+                })
+            })
+            .collect();
+        if !opts.quiet {
+            s.spawn(|| monitor(&bar, manifest, opts, &finished));
         }
+        for w in workers {
+            let _ = w.join();
+        }
+        finished.store(true, Ordering::SeqCst);
     });
     bar.finish_and_clear();
     let not_started = queue.lock().map(|q| q.len()).unwrap_or(0);
