@@ -556,3 +556,33 @@ fn an_interrupt_during_the_last_step_is_reported() {
         "{out}"
     );
 }
+
+/// A deflated vesicle relaxed from the default 45° tangles its mesh while it turns (level
+/// 3, ν = 0.8, Ca = 10: blow-up at a strain of about 1.4 whatever the step): the error
+/// names the remedy, and the remedy works.
+#[test]
+fn a_deflated_relaxation_that_blows_up_names_its_starting_inclination() {
+    let dir = Dir::new("first-hour-deflated");
+    let cache = dir.file("cache");
+    let base = [
+        "relax",
+        "-q",
+        "--cache-dir",
+        path(&cache),
+        "--set",
+        "vesicle.reduced_volume=0.8",
+        "--set",
+        "flow.capillary=10",
+    ];
+    let (ok, _, err) = run(&base);
+    println!("{err}");
+    assert!(
+        !ok && err.contains("numerical blow-up") && err.contains("relax.initial_inclination"),
+        "{err}"
+    );
+    let mut fixed = base.to_vec();
+    fixed.extend(["--set", "relax.initial_inclination=0.4"]);
+    let (ok, out, err) = run(&fixed);
+    println!("{out}");
+    assert!(ok && out.contains("inclination ψ = 0.36"), "{out}\n{err}");
+}

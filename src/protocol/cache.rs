@@ -24,8 +24,13 @@ pub enum CacheError {
     },
     #[error("initial shape of vesicle {vesicle}: {source}")]
     Mesh { vesicle: usize, source: MeshError },
-    #[error("relaxing vesicle {vesicle}: {source}")]
-    Relax { vesicle: usize, source: RelaxError },
+    #[error("relaxing vesicle {vesicle}: {source}{hint}")]
+    Relax {
+        vesicle: usize,
+        source: RelaxError,
+        /// What to try, for the failures whose cause is known (else empty).
+        hint: String,
+    },
     #[error(transparent)]
     Overlap(#[from] OverlapError),
 }
@@ -64,9 +69,29 @@ pub fn load_or_relax(
         &relax_settings(scene),
         observer,
     )
-    .map_err(|source| CacheError::Relax { vesicle, source })?;
+    .map_err(|source| CacheError::Relax {
+        vesicle,
+        source,
+        hint: relax_hint(scene, index),
+    })?;
     let stored = save(dir, &key, level, &outcome)?;
     Ok((outcome, Provenance::Computed(stored)))
+}
+
+/// Deflated vesicles started far from their steady inclination can tangle their mesh
+/// while they turn (vertices move only along the normal): at level 3 and Ca = 10,
+/// ν = 0.8 from the default 45° blows up at a strain of about 1.4 whatever the step, and
+/// relaxes from 0.4 rad. Below this ν a failed relaxation names that remedy.
+const TURNING_HINT_BELOW_NU: f64 = 0.9;
+
+fn relax_hint(scene: &Scene, index: usize) -> String {
+    if scene.vesicle(index).reduced_volume >= TURNING_HINT_BELOW_NU {
+        return String::new();
+    }
+    format!(
+        "; a deflated vesicle started at relax.initial_inclination = {:.3} rad can tangle its mesh while it turns to its steady inclination: start it near that (measured ψ at level 3, Ca = 10: 0.49 rad at ν = 0.9, 0.43 at 0.85, 0.37 at 0.8, which relaxes from 0.4)",
+        scene.relax.initial_inclination
+    )
 }
 
 #[derive(Serialize, Deserialize)]
