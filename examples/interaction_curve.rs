@@ -1,4 +1,4 @@
-//! Reproduces the paper's interaction curve Δy(y0) (Gires et al. 2014, Fig. 4) at one Ca:
+//! Reproduces the paper's interaction curve Δy(y0) (Gires et al. 2014, Fig. 6) at one Ca:
 //! pair runs from x0 = −10a to x_end = +10a at z0 = 0 for y0/R0 in a list, R0 being the
 //! relaxed vesicle's xy cross-section radius. Writes a CSV table, a JSON record of every
 //! run and an SVG chart beside the paper's empirical law (ξ = 0.92).
