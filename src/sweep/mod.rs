@@ -5,10 +5,12 @@
 //! f_α = (3/2π) ∫∫_{[0,∞)²} Δ_l,α² y0 dy0 dz0,   Δ_l = Δ/2,   α = y, z   (lengths in a)
 //! ```
 //!
-//! This module is pure: the lattice of initial offsets over the paper's regions
+//! This module does no simulation and reads no log; its only files are the manifest and
+//! the base scene. It holds the lattice of initial offsets over the paper's regions
 //! A = [0,2]², B = [0,4]² \ A, C = [0,8]² \ [0,4]², the trapezoid weights of each lattice
 //! node, the manifest that describes a sweep (serde), shards, and what to do with a point
-//! given the state of its log. The `vesipair sweep` command runs the points as child
+//! given the state of its log, and the sweep's progress and ETA from the points' step
+//! counts. The `vesipair sweep` command runs the points as child
 //! processes, and `vesipair-diffusion`
 //! integrates the recorded displacements (`analysis::diffusion`).
 //!
