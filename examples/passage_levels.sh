@@ -16,18 +16,9 @@ set -eu
 dir=${1:-passage-levels}
 top=${2:-5}
 root=$(cd "$(dirname "$0")/.." && pwd)
-PATH="$root/target/release:$PATH"
 mkdir -p "$dir"
 cd "$dir"
-run() {
-    name=$1
-    shift
-    if [ ! -f "$name.json" ]; then
-        echo "$name: vesipair run $*"
-        vesipair run -q --overwrite --set record.every=10 --set record.viz_every=100 \
-            --out "$name.mcap" --json "$name.json" "$@" || echo "$name: failed (see $name.json)"
-    fi
-}
+. "$root/examples/run_once.sh"
 for y0 in 0.5 0.25; do
     for level in 3 4; do
         base="--set pair.y0=$y0 --set vesicle.mesh_level=$level"

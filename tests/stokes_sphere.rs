@@ -678,47 +678,53 @@ fn the_coupling_converges_to_the_exterior_field_of_a_sphere() {
 /// that of the force the mesh carries, so that the mesh's area deficit is not counted).
 /// Both errors are gap-independent and about halve from level 3 to 4: the near field is
 /// first order in h (the flat triangles), not limited by the gap.
-#[test]
-fn two_spheres_nearly_touching_have_the_exact_single_layer() {
+/// Errors at the vertices of a unit icosphere of `level`, `gap` (a) from a second one,
+/// of the velocities the second one's nodal forces make through the coupling:
+/// `S[n]` (exact 0, in units of 2/3) and a uniform traction's exterior field (relative
+/// max norm).
+fn two_sphere_errors(level: u32, gap: f64, options: QuadratureOptions) -> (f64, f64) {
     use vesipair::stokes::exact::uniform_traction_sphere_flow;
     let traction = Vec3::new(1.0, 0.5, -0.3);
-    let errors = |level: u32, gap: f64, options: QuadratureOptions| {
-        let (m, g) = sphere(level);
-        let n = m.n_vertices();
-        let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
-        let targets: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
-        let tg = vesipair::mesh::geometry::Geometry::new(&m.topology, &targets);
-        let surfaces = [
-            SurfaceRef {
-                topology: &m.topology,
-                positions: &targets,
-                geometry: &tg,
-            },
-            SurfaceRef {
-                topology: &m.topology,
-                positions: &m.positions,
-                geometry: &g,
-            },
-        ];
-        let op = SingleLayer::new(&surfaces, &options);
-        let at_targets = |nodal: &dyn Fn(usize) -> Vec3| {
-            let mut forces = vec![Vec3::zeros(); n];
-            forces.extend((0..n).map(nodal));
-            let mut u = vec![Vec3::zeros(); 2 * n];
-            op.apply(&forces, &mut u);
-            u.truncate(n);
-            u
-        };
-        let normal = max_norm(&at_targets(&|j| g.vertex_normals[j] * g.vertex_areas[j]));
-        let mesh_force = g.area / (4.0 * std::f64::consts::PI);
-        let exact: Vec<Vec3> = targets
-            .iter()
-            .map(|x| uniform_traction_sphere_flow(traction, 1.0, *x) * mesh_force)
-            .collect();
-        let u = at_targets(&|j| traction * g.vertex_areas[j]);
-        let diff: Vec<Vec3> = u.iter().zip(&exact).map(|(a, b)| a - b).collect();
-        (normal / (2.0 / 3.0), max_norm(&diff) / max_norm(&exact))
+    let (m, g) = sphere(level);
+    let n = m.n_vertices();
+    let shift = Vec3::new(2.0 + gap, 0.0, 0.0);
+    let targets: Vec<Vec3> = m.positions.iter().map(|p| p + shift).collect();
+    let tg = vesipair::mesh::geometry::Geometry::new(&m.topology, &targets);
+    let surfaces = [
+        SurfaceRef {
+            topology: &m.topology,
+            positions: &targets,
+            geometry: &tg,
+        },
+        SurfaceRef {
+            topology: &m.topology,
+            positions: &m.positions,
+            geometry: &g,
+        },
+    ];
+    let op = SingleLayer::new(&surfaces, &options);
+    let at_targets = |nodal: &dyn Fn(usize) -> Vec3| {
+        let mut forces = vec![Vec3::zeros(); n];
+        forces.extend((0..n).map(nodal));
+        let mut u = vec![Vec3::zeros(); 2 * n];
+        op.apply(&forces, &mut u);
+        u.truncate(n);
+        u
     };
+    let normal = max_norm(&at_targets(&|j| g.vertex_normals[j] * g.vertex_areas[j]));
+    let mesh_force = g.area / (4.0 * std::f64::consts::PI);
+    let exact: Vec<Vec3> = targets
+        .iter()
+        .map(|x| uniform_traction_sphere_flow(traction, 1.0, *x) * mesh_force)
+        .collect();
+    let u = at_targets(&|j| traction * g.vertex_areas[j]);
+    let diff: Vec<Vec3> = u.iter().zip(&exact).map(|(a, b)| a - b).collect();
+    (normal / (2.0 / 3.0), max_norm(&diff) / max_norm(&exact))
+}
+
+#[test]
+fn two_spheres_nearly_touching_have_the_exact_single_layer() {
+    let errors = two_sphere_errors;
     let subtracted = QuadratureOptions {
         subtract_cross_normal: true,
         ..QuadratureOptions::default()
@@ -772,4 +778,111 @@ fn two_rigid_spheres_pushed_together_have_brenners_drag_down_to_two_thirds_of_an
         unresolved.abs() > 0.05,
         "at a third of an edge the film was not resolved ({unresolved:+.4}); if it is now, update docs/near-contact.md"
     );
+}
+
+/// The smooth window (`window_edges`) removes the tangential-traction floor: the sharp
+/// cut at the two-ring leaves the point rule an error first order in h beyond it, which
+/// stalls the responses to `∇_s Y_l` and `n × ∇_s Y_l` at about 0.5 % from level 3 on;
+/// under the window they converge at second order.
+#[test]
+fn the_quadrature_window_makes_tangential_tractions_converge_at_second_order() {
+    let window = QuadratureOptions {
+        window_edges: 3.0,
+        ..Default::default()
+    };
+    let sharp = QuadratureOptions::default();
+    for l in [2usize, 3] {
+        let lf = l as f64;
+        let q = (2.0 * lf - 1.0) * (2.0 * lf + 1.0) * (2.0 * lf + 3.0);
+        let gradient = move |p: Vec3| zonal(l, p).1;
+        let gradient_response = move |p: Vec3| {
+            let (y, gs) = zonal(l, p);
+            p.normalize() * (3.0 * lf * (lf + 1.0) / q * y)
+                + gs * ((2.0 * lf * lf + 2.0 * lf + 3.0) / q)
+        };
+        let rotational = move |p: Vec3| p.normalize().cross(&zonal(l, p).1);
+        let rotational_response = move |p: Vec3| rotational(p) / (2.0 * lf + 1.0);
+        let name = |what: &str, cut: &str| format!("{what} Y_{l}, {cut}");
+        let g_sharp = convergence(
+            &name("grad_s", "sharp"),
+            &sharp,
+            gradient,
+            gradient_response,
+        );
+        let g = convergence(
+            &name("grad_s", "window 3"),
+            &window,
+            gradient,
+            gradient_response,
+        );
+        let r = convergence(
+            &name("n x grad_s", "window 3"),
+            &window,
+            rotational,
+            rotational_response,
+        );
+        for (what, e) in [("grad_s", &g), ("n x grad_s", &r)] {
+            let o = orders(e);
+            assert!(o.iter().all(|&o| o > 1.8), "{what} Y_{l}: orders {o:?}");
+            assert!(e[2] < 2.5e-3, "{what} Y_{l}: level-4 rms error {}", e[2]);
+        }
+        assert!(
+            g[2] < 0.5 * g_sharp[2],
+            "window {} against sharp {}",
+            g[2],
+            g_sharp[2]
+        );
+        if l == 2 {
+            // level 5: the sharp cut is still at the floor, the window keeps its order
+            let level5 = |options: &QuadratureOptions| {
+                let (x, u) = single_layer(5, options, gradient);
+                rel_error(&x, &u, gradient_response).1
+            };
+            let (s5, w5) = (level5(&sharp), level5(&window));
+            println!(
+                "grad_s Y_2 at level 5 (rms): sharp {s5:.2e} (order {:.2} from level 4), window 3 {w5:.2e} (order {:.2})",
+                (g_sharp[2] / s5).log2(),
+                (g[2] / w5).log2()
+            );
+            assert!((g[2] / w5).log2() > 1.8, "level 5: {w5:e} after {:e}", g[2]);
+        }
+    }
+}
+
+/// Across a gap of 0.05 a (a third of a level-3 edge) the window also lifts the coupling
+/// between two spheres from first order towards second: `S[n]` and a uniform traction's
+/// exterior field, levels 3–5.
+#[test]
+fn the_quadrature_window_converges_the_coupling_across_a_small_gap() {
+    let gap = 0.05;
+    let window = QuadratureOptions {
+        window_edges: 3.0,
+        ..Default::default()
+    };
+    let sharp: Vec<(f64, f64)> = (3..=5)
+        .map(|l| two_sphere_errors(l, gap, QuadratureOptions::default()))
+        .collect();
+    let windowed: Vec<(f64, f64)> = (3..=5)
+        .map(|l| two_sphere_errors(l, gap, window.clone()))
+        .collect();
+    for (name, pick) in [("S[n]", 0usize), ("uniform traction", 1)] {
+        let get = |e: &[(f64, f64)]| -> Vec<f64> {
+            e.iter()
+                .map(|e| if pick == 0 { e.0 } else { e.1 })
+                .collect()
+        };
+        let (s, w) = (get(&sharp), get(&windowed));
+        println!(
+            "gap {gap} a, {name}: sharp L3-L5 {:.2e} {:.2e} {:.2e} (orders {:.2?}), window {:.2e} {:.2e} {:.2e} (orders {:.2?})",
+            s[0], s[1], s[2], orders(&s), w[0], w[1], w[2], orders(&w)
+        );
+        let o = orders(&w);
+        assert!(o.iter().all(|&o| o > 1.4), "{name}: window orders {o:?}");
+        assert!(
+            w[2] < 0.5 * s[2],
+            "{name}: level 5 window {} sharp {}",
+            w[2],
+            s[2]
+        );
+    }
 }

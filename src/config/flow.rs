@@ -32,7 +32,7 @@ impl Default for Flow {
     }
 }
 
-fn is_zero(v: &f64) -> bool {
+pub(super) fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 

@@ -384,6 +384,11 @@ pub struct Solver {
     pub mesh_regularization: f64,
     /// Near-singular quadrature within this many mean edge lengths of the other membrane, ≥ 0.
     pub near_field_edges: f64,
+    /// Radius of the quadrature corrections' smooth window, in mean edges, 0 or [1, 8]
+    /// ([`crate::stokes::QuadratureOptions::window_edges`]); 0 cuts sharply. Left out of the serialised
+    /// scene when 0, so that scenes without it hash as before it existed.
+    #[serde(skip_serializing_if = "flow::is_zero")]
+    pub quadrature_window: f64,
     /// The near-singular quadrature splits a source triangle until each piece is this many
     /// times its size (centroid to farthest corner) away from the target, in [1, 16]: its
     /// error falls with it at an observed order of 2 to 5, its cost grows (more pieces).
@@ -430,6 +435,7 @@ impl Default for Solver {
             area_relaxation_time: 0.05,
             mesh_regularization: 0.0,
             near_field_edges: 3.0,
+            quadrature_window: 0.0,
             near_subdivision_ratio: 2.0,
             near_subdivision_depth: 5,
             far_tolerance: 1e-5,

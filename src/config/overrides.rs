@@ -4,15 +4,18 @@
 use super::{Scene, SceneError};
 
 /// The key structure of a scene: the default scene as a TOML table, with `[wall]`, the
-/// flow keys left out at their defaults, and the per-vesicle override tables given the
+/// flow and solver keys left out at their defaults, and the per-vesicle override tables given the
 /// keys of `[vesicle]`.
 pub(super) fn schema() -> toml::Table {
     let mut t = toml::Table::try_from(Scene::default()).expect("default scene serialises");
-    // keys the default scene leaves out of its serialisation: the flow profile and the
-    // channel width (at their defaults) and the wall (none)
+    // keys the default scene leaves out of its serialisation: the flow profile, the
+    // channel width and the quadrature window (at their defaults) and the wall (none)
     if let Some(toml::Value::Table(flow)) = t.get_mut("flow") {
         flow.insert("profile".into(), "shear".into());
         flow.insert("channel_width".into(), 0.0.into());
+    }
+    if let Some(toml::Value::Table(solver)) = t.get_mut("solver") {
+        solver.insert("quadrature_window".into(), 0.0.into());
     }
     let wall = toml::Table::try_from(super::WallParams::default()).expect("[wall] serialises");
     t.insert("wall".into(), wall.into());

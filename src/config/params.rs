@@ -60,6 +60,7 @@ pub fn step_params(scene: &Scene) -> StepParams {
         },
         quadrature: QuadratureOptions {
             near_field_edges: s.near_field_edges,
+            window_edges: s.quadrature_window,
             subdivision_ratio: s.near_subdivision_ratio,
             max_subdivision: s.near_subdivision_depth,
             precision: match s.kernel_precision {

@@ -243,6 +243,11 @@ fn invalid_values_name_field_and_value() {
         "-1",
     );
     assert_invalid(
+        &["solver.quadrature_window=0.5"],
+        "solver.quadrature_window",
+        "0.5",
+    );
+    assert_invalid(
         &["solver.preconditioner_refresh=0"],
         "solver.preconditioner_refresh",
         "0",
@@ -375,11 +380,13 @@ fn relax_key_dependencies() {
         with(&["solver.coupling_points=hat_centroid"]).relax_key(0),
         key
     );
+    assert_ne!(with(&["solver.quadrature_window=3"]).relax_key(0), key);
     // the defaults written out keep the key
     assert_eq!(
         with(&[
             "solver.near_subdivision_ratio=2",
-            "solver.near_subdivision_depth=5"
+            "solver.near_subdivision_depth=5",
+            "solver.quadrature_window=0"
         ])
         .relax_key(0),
         key

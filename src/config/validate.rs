@@ -192,6 +192,12 @@ impl Scene {
             v >= 0.0
         })?;
         finite(
+            "solver.quadrature_window",
+            s.quadrature_window,
+            "0 or [1, 8]",
+            |v| v == 0.0 || (1.0..=8.0).contains(&v),
+        )?;
+        finite(
             "solver.near_subdivision_ratio",
             s.near_subdivision_ratio,
             "[1, 16]",

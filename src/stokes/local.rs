@@ -34,10 +34,13 @@ impl SingleLayer<'_> {
                         row.push((j, stokeslet(d) * taper));
                     }
                 }
+                // the tapered entries are in increasing source order and the own blocks'
+                // sources distinct, so each block is looked up in that sorted prefix
+                let tapered = row.len();
                 for (j, b) in &self.own[s].blocks[i - off] {
-                    match row.iter_mut().find(|e| e.0 == off + j) {
-                        Some(e) => e.1 += b,
-                        None => row.push((off + j, *b)),
+                    match row[..tapered].binary_search_by_key(&(off + j), |e| e.0) {
+                        Ok(k) => row[k].1 += b,
+                        Err(_) => row.push((off + j, *b)),
                     }
                 }
                 if self.subtract {

@@ -13,6 +13,10 @@
 //! point rule is replaced by a Duffy-transformed Gauss rule on the linearly interpolated
 //! density (the 1/r singularity is integrated exactly); for sources on *another* membrane
 //! closer than `near_field_edges` mean edge lengths, by an adaptively subdivided rule.
+//! With a quadrature window of radius `R` ([`QuadratureOptions::window_edges`]) the
+//! corrections replace only the windowed kernel `χ(r/R) G` within `R`, on the own
+//! membrane and the others, so that the point rule sees a smooth kernel: second order in
+//! h where the sharp cuts leave a first-order error.
 //! The last term subtracts the singularity with `∫ G·n dA = 0` on the target's own closed
 //! surface: `S_h[n]_i` is the discrete operator applied to the normal field, which would
 //! vanish for exact quadrature. Between membranes the point rule can place each nodal

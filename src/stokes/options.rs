@@ -17,6 +17,14 @@ pub struct QuadratureOptions {
     /// (beyond the target's own one-ring, which gets the Duffy rule) also get the
     /// subdivided rule: the point rule's O(h) error comes mostly from them.
     pub own_near_edges: f64,
+    /// Radius, in mean edge lengths, of the smooth partition of unity that splits the
+    /// kernel near each target into a near part `χ(r/R) G`, integrated over the
+    /// triangles by the singular and subdivided rules, and a smooth far part
+    /// `(1 − χ) G` left to the point rule (`χ`: a C^∞ bump, 1 at r = 0, 0 from r = R), on
+    /// the target's own membrane and on the others (then in place of `near_field_edges`
+    /// and `own_near_edges`). 0 keeps those sharp cuts, beyond which the point rule's
+    /// error is first order in h (docs/validation.md).
+    pub window_edges: f64,
     /// Most halvings of a near-singular triangle's adaptive subdivision (sub-triangles
     /// down to 2^-level of its size where the target is closest).
     pub max_subdivision: u32,
@@ -73,12 +81,25 @@ pub enum SumPrecision {
     Mixed,
 }
 
+impl QuadratureOptions {
+    /// The reach of the near-singular corrections between membranes, in mean edges, and
+    /// whether it is the window's (`window_edges` when set, else `near_field_edges`).
+    pub(super) fn cross_reach(&self) -> (f64, bool) {
+        if self.window_edges > 0.0 {
+            (self.window_edges, true)
+        } else {
+            (self.near_field_edges, false)
+        }
+    }
+}
+
 impl Default for QuadratureOptions {
     fn default() -> Self {
         Self {
             duffy_order: 4,
             near_field_edges: 3.0,
             own_near_edges: 2.0,
+            window_edges: 0.0,
             max_subdivision: 5,
             subdivision_ratio: 2.0,
             curved_near_field: false,

@@ -4,9 +4,10 @@
 
 use super::blocks::{merge_blocks, stokeslet, Block, Blocks};
 use super::kernel::{stokeslet_sum, Soa};
-use super::near_singular::{own_near_blocks, Subdivision};
+use super::near_singular::{integrate_face, own_near_blocks, window, Subdivision};
 use super::quadrature::{duffy_rule, map_point, TrianglePoint};
 use super::{QuadratureOptions, SurfaceRef};
+use crate::mesh::geometry::point_triangle_distance;
 use crate::mesh::Vec3;
 use nalgebra::Matrix3;
 use rayon::prelude::*;
@@ -89,6 +90,10 @@ fn self_row(
     duffy: &[TrianglePoint],
     options: &QuadratureOptions,
 ) -> Vec<Block> {
+    if options.window_edges > 0.0 {
+        let radius = options.window_edges * surf.geometry.mean_edge;
+        return partition_blocks(surf, i, radius, duffy, Subdivision::of(options));
+    }
     let reach = options.own_near_edges * surf.geometry.mean_edge;
     let mut b = singular_blocks(surf, i, duffy);
     if reach > 0.0 {
@@ -142,4 +147,96 @@ fn singular_blocks(
         }
     }
     out
+}
+
+/// The self corrections of target `i` under the smooth partition of radius `radius` (a):
+/// `∫ χ(r/R) G φ_j` over every triangle within `radius` (Duffy on `i`'s own triangles,
+/// adaptive subdivision on the rest) minus the point rule's share of that near part,
+/// `χ(r_ij/R) G(x_i − x_j)` for each vertex `j ≠ i` inside the window. Keys are local
+/// vertex indices, blocks act on nodal forces.
+fn partition_blocks(
+    surf: &SurfaceRef,
+    i: usize,
+    radius: f64,
+    duffy: &[TrianglePoint],
+    refine: Subdivision,
+) -> Vec<Block> {
+    let topo = surf.topology;
+    let pos = surf.positions;
+    let xi = pos[i];
+    let inside = window_vertices(surf, i, radius);
+    let slot = |v: usize| {
+        inside
+            .binary_search(&v)
+            .unwrap_or_else(|_| unreachable!("{v}"))
+    };
+    let mut sums = vec![Matrix3::zeros(); inside.len()];
+    let mut faces: Vec<usize> = inside
+        .iter()
+        .flat_map(|&j| topo.vertex_faces(j).iter().copied())
+        .collect();
+    faces.sort_unstable();
+    faces.dedup();
+    for f in faces {
+        let face = topo.faces[f];
+        let c = face.map(|v| pos[v]);
+        if point_triangle_distance(xi, c[0], c[1], c[2]) >= radius {
+            continue;
+        }
+        let mut w = [Matrix3::zeros(); 3];
+        let verts = match face.iter().position(|&v| v == i) {
+            Some(k) => {
+                let verts = [face[k], face[(k + 1) % 3], face[(k + 2) % 3]];
+                let x = verts.map(|v| pos[v]);
+                for p in duffy {
+                    let y = map_point(p, &x);
+                    let g = stokeslet(xi - y) * (window((xi - y).norm() / radius) * p.weight);
+                    for (wc, b) in w.iter_mut().zip(p.bary) {
+                        *wc += g * b;
+                    }
+                }
+                verts
+            }
+            None => {
+                integrate_face(xi, surf, f, radius, refine, &mut w);
+                face
+            }
+        };
+        let af = surf.geometry.face_areas[f];
+        for (v, wv) in verts.iter().zip(&w) {
+            sums[slot(*v)] += wv * (af / surf.geometry.vertex_areas[*v]);
+        }
+    }
+    for (&j, sum) in inside.iter().zip(sums.iter_mut()) {
+        let r = xi - pos[j];
+        if j != i && r.norm() < radius {
+            *sum -= stokeslet(r) * window(r.norm() / radius);
+        }
+    }
+    inside
+        .into_iter()
+        .zip(sums)
+        .filter(|(_, m)| *m != Matrix3::zeros())
+        .collect()
+}
+
+/// The vertices within `radius` plus two mean edges of vertex `i` (more than an icosphere's
+/// longest edge, so every triangle the window touches has a corner among them), found by
+/// a search over the mesh's edges, in increasing order.
+fn window_vertices(surf: &SurfaceRef, i: usize, radius: f64) -> Vec<usize> {
+    let reach = radius + 2.0 * surf.geometry.mean_edge;
+    let xi = surf.positions[i];
+    let mut sorted = vec![i];
+    let mut queue = vec![i];
+    while let Some(v) = queue.pop() {
+        for &j in surf.topology.neighbors(v) {
+            if let Err(k) = sorted.binary_search(&j) {
+                if (surf.positions[j] - xi).norm() < reach {
+                    sorted.insert(k, j);
+                    queue.push(j);
+                }
+            }
+        }
+    }
+    sorted
 }

@@ -152,14 +152,14 @@ impl<'q> SingleLayer<'q> {
         let refine = Subdivision::of(options);
         let mut cross_blocks: Blocks = vec![Vec::new(); all_pos.len()];
         let mut near_pairs = 0;
-        if options.near_field_edges > 0.0 && surfaces.len() > 1 {
+        let (reach_edges, windowed) = options.cross_reach();
+        if reach_edges > 0.0 && surfaces.len() > 1 {
             for (s, surf) in surfaces.iter().enumerate() {
                 for (t, other) in surfaces.iter().enumerate() {
                     if s == t {
                         continue;
                     }
-                    let reach = options.near_field_edges
-                        * other.geometry.mean_edge.max(surf.geometry.mean_edge);
+                    let reach = reach_edges * other.geometry.mean_edge.max(surf.geometry.mean_edge);
                     let bounds = FaceBounds::new(other);
                     let point_sources = source_of(t);
                     let results: Vec<(Vec<Block>, usize)> = (0..surf.positions.len())
@@ -172,6 +172,7 @@ impl<'q> SingleLayer<'q> {
                                 &bounds,
                                 reach,
                                 refine,
+                                windowed,
                             )
                         })
                         .collect();
