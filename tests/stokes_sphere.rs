@@ -886,3 +886,42 @@ fn the_quadrature_window_converges_the_coupling_across_a_small_gap() {
         );
     }
 }
+
+/// The window across a film thinner than an edge: the rigid spheres' first-kind solve
+/// (as above) against Brenner's drag at 0.2, 0.1 and 0.05 a, levels 3 and 4. The sharp
+/// cut is within 0.6 % except at level 3 and 0.05 a (+19 %); the window is worse at
+/// 0.1 a (level 3: +6.6 %) and better at level 3 and 0.05 a (docs/near-contact.md).
+#[test]
+fn the_quadrature_window_across_a_thin_film_of_two_rigid_spheres() {
+    use vesipair::protocol::mobility::{free_surface_drag, rigid_pair_drag};
+    let window = QuadratureOptions {
+        window_edges: 3.0,
+        ..Default::default()
+    };
+    let error = |level: u32, gap: f64, options: &QuadratureOptions| {
+        let rigid = rigid_pair_drag(level, gap, options).expect("solves");
+        rigid.drag / free_surface_drag(1.0 + 0.5 * gap) - 1.0
+    };
+    for level in [3, 4] {
+        for gap in [0.2, 0.1, 0.05] {
+            let (s, w) = (
+                error(level, gap, &QuadratureOptions::default()),
+                error(level, gap, &window),
+            );
+            println!(
+                "level {level}, gap {gap} a: drag against Brenner's {:+.2} % (sharp cut), {:+.2} % (window 3)",
+                100.0 * s,
+                100.0 * w
+            );
+            if level == 4 {
+                assert!(w.abs() < 0.06, "level 4, gap {gap}: window {w:+.4}");
+            }
+            if level == 3 && gap == 0.05 {
+                assert!(
+                    w.abs() < 0.5 * s.abs(),
+                    "level 3, 0.05 a: window {w:+.4}, sharp {s:+.4}"
+                );
+            }
+        }
+    }
+}
