@@ -17,7 +17,8 @@
 //! check. Level-3 errors against it are time-discretisation and precision errors only.
 //! The whole error a user gets is against the mesh-resolved Δy, level 5's
 //! (docs/results/passage_levels.csv, examples/passage_levels.sh), which the configuration
-//! `L4_sbdf2_tol1e-4` (level 4 with the defaults) puts beside level 3's. Writes `OUT.csv`,
+//! `L4_sbdf2_tol1e-4` (level 4 with the defaults) puts beside level 3's, and
+//! `L3_window3`, `L4_window3` with the quadrature window beside both. Writes `OUT.csv`,
 //! `OUT.svg` (|error| against the level-3 reference, against seconds on log axes, the
 //! default choice marked) and `OUT_mesh.svg` (the same against level 5). `--keep` takes
 //! the configurations not named by `--only` (the reference included) from the existing
@@ -223,6 +224,20 @@ const CONFIGS: &[Config] = &[
         label: "L4_sbdf2_tol1e-4",
         group: "level 4, the defaults",
         sets: &["vesicle.mesh_level=4", "time.tolerance=1e-4"],
+    },
+    Config {
+        label: "L3_window3",
+        group: "quadrature window 3 edges (levels 3, 4)",
+        sets: &["solver.quadrature_window=3", "time.tolerance=1e-4"],
+    },
+    Config {
+        label: "L4_window3",
+        group: "quadrature window 3 edges (levels 3, 4)",
+        sets: &[
+            "vesicle.mesh_level=4",
+            "solver.quadrature_window=3",
+            "time.tolerance=1e-4",
+        ],
     },
     Config {
         label: "L2_ab2_dt4e-4",
@@ -500,7 +515,7 @@ fn pareto_chart(
     };
     let colors = [
         "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#ff7f0e", "#17becf", "#e377c2", "#7f7f7f",
-        "#bcbd22", "#393b79",
+        "#bcbd22", "#393b79", "#8c6d31",
     ];
     let mut groups: Vec<&str> = Vec::new();
     for r in results.iter().filter(|r| r.label != "reference") {
