@@ -30,9 +30,10 @@ impl SelfQuadrature {
     /// Builds the self corrections of one membrane (about half a kernel sum of work).
     pub fn new(surf: &SurfaceRef, options: &QuadratureOptions) -> Self {
         let duffy = duffy_rule(options.duffy_order);
+        let longest = longest_edge(surf);
         let blocks: Blocks = (0..surf.positions.len())
             .into_par_iter()
-            .map(|i| self_row(surf, i, &duffy, options))
+            .map(|i| self_row(surf, i, &duffy, options, longest))
             .collect();
         let c = surf.geometry.centroid;
         let mut q = Self {
@@ -89,10 +90,12 @@ fn self_row(
     i: usize,
     duffy: &[TrianglePoint],
     options: &QuadratureOptions,
+    longest: f64,
 ) -> Vec<Block> {
     if options.window_edges > 0.0 {
         let radius = options.window_edges * surf.geometry.mean_edge;
-        return partition_blocks(surf, i, radius, duffy, Subdivision::of(options));
+        let inside = window_vertices(surf, i, radius + longest);
+        return partition_blocks(surf, i, radius, &inside, duffy, Subdivision::of(options));
     }
     let reach = options.own_near_edges * surf.geometry.mean_edge;
     let mut b = singular_blocks(surf, i, duffy);
@@ -149,7 +152,8 @@ fn singular_blocks(
     out
 }
 
-/// The self corrections of target `i` under the smooth partition of radius `radius` (a):
+/// The self corrections of target `i` under the smooth partition of radius `radius` (a),
+/// `inside` the vertices that can carry them ([`window_vertices`]):
 /// `∫ χ(r/R) G φ_j` over every triangle within `radius` (Duffy on `i`'s own triangles,
 /// adaptive subdivision on the rest) minus the point rule's share of that near part,
 /// `χ(r_ij/R) G(x_i − x_j)` for each vertex `j ≠ i` inside the window. Keys are local
@@ -158,13 +162,13 @@ fn partition_blocks(
     surf: &SurfaceRef,
     i: usize,
     radius: f64,
+    inside: &[usize],
     duffy: &[TrianglePoint],
     refine: Subdivision,
 ) -> Vec<Block> {
     let topo = surf.topology;
     let pos = surf.positions;
     let xi = pos[i];
-    let inside = window_vertices(surf, i, radius);
     let slot = |v: usize| {
         inside
             .binary_search(&v)
@@ -214,17 +218,18 @@ fn partition_blocks(
         }
     }
     inside
-        .into_iter()
+        .iter()
+        .copied()
         .zip(sums)
         .filter(|(_, m)| *m != Matrix3::zeros())
         .collect()
 }
 
-/// The vertices within `radius` plus two mean edges of vertex `i` (more than an icosphere's
-/// longest edge, so every triangle the window touches has a corner among them), found by
-/// a search over the mesh's edges, in increasing order.
-fn window_vertices(surf: &SurfaceRef, i: usize, radius: f64) -> Vec<usize> {
-    let reach = radius + 2.0 * surf.geometry.mean_edge;
+/// The vertices within `reach` of vertex `i` connected to it through such vertices, in
+/// increasing order. With `reach` the window's radius plus the longest edge, every
+/// corner of a triangle the window touches is among them (each corner is a neighbour of
+/// another within that reach), so [`partition_blocks`] finds a slot for each.
+fn window_vertices(surf: &SurfaceRef, i: usize, reach: f64) -> Vec<usize> {
     let xi = surf.positions[i];
     let mut sorted = vec![i];
     let mut queue = vec![i];
@@ -239,4 +244,19 @@ fn window_vertices(surf: &SurfaceRef, i: usize, radius: f64) -> Vec<usize> {
         }
     }
     sorted
+}
+
+/// The longest edge of a membrane's mesh (a).
+fn longest_edge(surf: &SurfaceRef) -> f64 {
+    surf.topology
+        .faces
+        .iter()
+        .map(|f| {
+            let p = f.map(|v| surf.positions[v]);
+            (p[0] - p[1])
+                .norm()
+                .max((p[1] - p[2]).norm())
+                .max((p[2] - p[0]).norm())
+        })
+        .fold(0.0, f64::max)
 }
