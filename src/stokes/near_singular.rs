@@ -10,18 +10,17 @@ use crate::mesh::Vec3;
 use nalgebra::Matrix3;
 
 /// Near-singular corrections for a target at `x` from the triangles of `other` closer
-/// than `reach` (`point_sources`: where the point rule puts `other`'s nodal forces);
-/// returns local source indices and the number of triangles treated. With `windowed`,
-/// `reach` is the radius of the smooth window: only the windowed kernel is corrected.
+/// than the cut's reach (`point_sources`: where the point rule puts `other`'s nodal
+/// forces); returns local source indices and the number of triangles treated.
 pub(super) fn near_blocks(
     x: Vec3,
     other: &SurfaceRef,
     point_sources: &[Vec3],
     bounds: &FaceBounds,
-    reach: f64,
+    cut: Cut,
     refine: Subdivision,
-    windowed: bool,
 ) -> (Vec<(usize, Matrix3<f64>)>, usize) {
+    let reach = cut.reach();
     let mut out: Vec<(usize, Matrix3<f64>)> = Vec::new();
     if (x - bounds.centre).norm() > bounds.radius + reach {
         return (out, 0);
@@ -32,11 +31,6 @@ pub(super) fn near_blocks(
         if (x - c).norm_squared() > lim * lim {
             continue;
         }
-        let cut = if windowed {
-            Cut::Window(reach)
-        } else {
-            Cut::Sharp(reach)
-        };
         if face_block(x, other, point_sources, f, cut, refine, &mut out) {
             count += 1;
         }
@@ -133,9 +127,36 @@ impl Subdivision {
 /// Which part of the kernel a near-singular correction replaces: all of it on the
 /// triangles within a distance (a), or its windowed part `χ(r/R) G` within radius `R`.
 #[derive(Debug, Clone, Copy)]
-enum Cut {
+pub(super) enum Cut {
     Sharp(f64),
     Window(f64),
+}
+
+impl Cut {
+    /// The cut between two membranes whose larger mean edge is `edge` (a): the window's
+    /// when `window_edges` is set, else `near_field_edges`; `None` when that is 0.
+    pub(super) fn between_membranes(options: &QuadratureOptions, edge: f64) -> Option<Cut> {
+        if options.window_edges > 0.0 {
+            Some(Cut::Window(options.window_edges * edge))
+        } else {
+            (options.near_field_edges > 0.0).then_some(Cut::Sharp(options.near_field_edges * edge))
+        }
+    }
+
+    /// The distance (a) beyond which a triangle gets no correction.
+    fn reach(self) -> f64 {
+        match self {
+            Cut::Sharp(d) | Cut::Window(d) => d,
+        }
+    }
+
+    /// The window's radius (a), if any.
+    fn window_radius(self) -> Option<f64> {
+        match self {
+            Cut::Sharp(_) => None,
+            Cut::Window(r) => Some(r),
+        }
+    }
 }
 
 /// Adds to `out` the near-singular correction of triangle `f` of `surf` for a target at
@@ -153,10 +174,8 @@ fn face_block(
     refine: Subdivision,
     out: &mut Vec<(usize, Matrix3<f64>)>,
 ) -> bool {
-    let (reach, radius) = match cut {
-        Cut::Sharp(d) => (d, f64::INFINITY),
-        Cut::Window(r) => (r, r),
-    };
+    let reach = cut.reach();
+    let radius = cut.window_radius();
     let face = surf.topology.faces[f];
     let c = face.map(|v| surf.positions[v]);
     let centroid = (c[0] + c[1] + c[2]) / 3.0;
@@ -177,10 +196,10 @@ fn face_block(
     let mut blocks = Vec::with_capacity(3);
     for v in 0..3 {
         let r = x - point_sources[face[v]];
+        let share = radius.map_or(1.0, |radius| window(r.norm() / radius));
         blocks.push((
             face[v],
-            (w[v] * af - stokeslet(r) * (window(r.norm() / radius) * af / 3.0))
-                / surf.geometry.vertex_areas[face[v]],
+            (w[v] * af - stokeslet(r) * (share * af / 3.0)) / surf.geometry.vertex_areas[face[v]],
         ));
     }
     merge_blocks(out, blocks);
@@ -256,7 +275,7 @@ fn adaptive_face(
 /// `ψ(s) = 1 / (1 + exp(1/s − 1/(1 − s)))` on (0, 1), 1 below and 0 above: C^∞, so the
 /// far part `(1 − χ(r/R)) G` of the Stokeslet is smooth everywhere and the point rule
 /// integrates it to the mesh's own O(h²), with no first-order term from a sharp cut.
-pub fn window(s: f64) -> f64 {
+pub(super) fn window(s: f64) -> f64 {
     if s <= 0.0 {
         1.0
     } else if s >= 1.0 {
@@ -268,7 +287,7 @@ pub fn window(s: f64) -> f64 {
 
 /// Adds to `w` (per corner of face `f`, weights over the face's area as in
 /// [`adaptive_face`]) the integral of the Stokeslet `G(x − y)`, windowed by
-/// `χ(|x − y|/radius)` when `radius` is finite, times each corner's hat function over
+/// `χ(|x − y|/radius)` when there is a `radius`, times each corner's hat function over
 /// the face (flat, or its curved patch). The window needs no finer pieces: with pieces
 /// of a window radius over 8 instead of the rule's own, the corrected velocity of a
 /// level-3 or level-4 sphere moves by 3e-5 of itself, against the mesh's 1e-3.
@@ -276,7 +295,7 @@ pub(super) fn integrate_face(
     x: Vec3,
     surf: &SurfaceRef,
     f: usize,
-    radius: f64,
+    radius: Option<f64>,
     refine: Subdivision,
     w: &mut [Matrix3<f64>; 3],
 ) {
@@ -292,11 +311,14 @@ pub(super) fn integrate_face(
         x,
         ratio: refine.ratio,
     };
-    if radius.is_finite() {
-        let kernel = |y: Vec3| stokeslet(x - y) * window((x - y).norm() / radius);
-        adaptive_face(&rule, &kernel, &patch, corners, 1.0, refine.depth, w);
-    } else {
-        let kernel = |y: Vec3| stokeslet(x - y);
-        adaptive_face(&rule, &kernel, &patch, corners, 1.0, refine.depth, w);
+    match radius {
+        Some(radius) => {
+            let kernel = |y: Vec3| stokeslet(x - y) * window((x - y).norm() / radius);
+            adaptive_face(&rule, &kernel, &patch, corners, 1.0, refine.depth, w);
+        }
+        None => {
+            let kernel = |y: Vec3| stokeslet(x - y);
+            adaptive_face(&rule, &kernel, &patch, corners, 1.0, refine.depth, w);
+        }
     }
 }

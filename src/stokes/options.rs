@@ -81,18 +81,6 @@ pub enum SumPrecision {
     Mixed,
 }
 
-impl QuadratureOptions {
-    /// The reach of the near-singular corrections between membranes, in mean edges, and
-    /// whether it is the window's (`window_edges` when set, else `near_field_edges`).
-    pub(super) fn cross_reach(&self) -> (f64, bool) {
-        if self.window_edges > 0.0 {
-            (self.window_edges, true)
-        } else {
-            (self.near_field_edges, false)
-        }
-    }
-}
-
 impl Default for QuadratureOptions {
     fn default() -> Self {
         Self {

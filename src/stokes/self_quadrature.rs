@@ -83,8 +83,9 @@ impl SelfQuadrature {
     }
 }
 
-/// The self corrections of target `i`: singular (Duffy) on its own triangles, plus the
-/// near-singular rule on its two-ring within `own_near_edges` mean edges.
+/// The self corrections of target `i`: with a window, [`partition_blocks`]; else singular
+/// (Duffy) on its own triangles, plus the near-singular rule on its two-ring within
+/// `own_near_edges` mean edges (`longest`: the mesh's longest edge, a).
 fn self_row(
     surf: &SurfaceRef,
     i: usize,
@@ -115,7 +116,6 @@ fn singular_blocks(
     i: usize,
     duffy: &[TrianglePoint],
 ) -> Vec<(usize, Matrix3<f64>)> {
-    let topo = surf.topology;
     let pos = surf.positions;
     let areas = &surf.geometry.vertex_areas;
     let xi = pos[i];
@@ -127,19 +127,9 @@ fn singular_blocks(
             out.push((v, m));
         }
     };
-    for &f in topo.vertex_faces(i) {
-        let face = topo.faces[f];
-        let k = face.iter().position(|&v| v == i).unwrap_or(0);
-        let verts = [face[k], face[(k + 1) % 3], face[(k + 2) % 3]];
-        let x = verts.map(|v| pos[v]);
+    for &f in surf.topology.vertex_faces(i) {
         let af = surf.geometry.face_areas[f];
-        let mut w = [Matrix3::zeros(); 3];
-        for p in duffy {
-            let g = stokeslet(xi - map_point(p, &x)) * (af * p.weight);
-            for c in 0..3 {
-                w[c] += g * p.bary[c];
-            }
-        }
+        let (verts, w) = duffy_face(surf, i, f, duffy, |_| af);
         for c in 0..3 {
             let v = verts[c];
             let mut m = w[c];
@@ -150,6 +140,32 @@ fn singular_blocks(
         }
     }
     out
+}
+
+/// The Duffy rule on face `f` of target `i`'s one-ring, `i` its singular corner 0: the
+/// face's corners in that order, and per corner `c` the sum over the rule's points `y` of
+/// `G(x_i − y) φ_c(y) scale(y) w_y` (`w_y` the points' weights, fractions of the area).
+fn duffy_face(
+    surf: &SurfaceRef,
+    i: usize,
+    f: usize,
+    duffy: &[TrianglePoint],
+    scale: impl Fn(Vec3) -> f64,
+) -> ([usize; 3], [Matrix3<f64>; 3]) {
+    let face = surf.topology.faces[f];
+    let k = face.iter().position(|&v| v == i).unwrap_or(0);
+    let verts = [face[k], face[(k + 1) % 3], face[(k + 2) % 3]];
+    let x = verts.map(|v| surf.positions[v]);
+    let xi = surf.positions[i];
+    let mut w = [Matrix3::zeros(); 3];
+    for p in duffy {
+        let y = map_point(p, &x);
+        let g = stokeslet(xi - y) * (scale(y) * p.weight);
+        for c in 0..3 {
+            w[c] += g * p.bary[c];
+        }
+    }
+    (verts, w)
 }
 
 /// The self corrections of target `i` under the smooth partition of radius `radius` (a),
@@ -187,26 +203,14 @@ fn partition_blocks(
         if point_triangle_distance(xi, c[0], c[1], c[2]) >= radius {
             continue;
         }
-        let mut w = [Matrix3::zeros(); 3];
-        let verts = match face.iter().position(|&v| v == i) {
-            Some(k) => {
-                let verts = [face[k], face[(k + 1) % 3], face[(k + 2) % 3]];
-                let x = verts.map(|v| pos[v]);
-                for p in duffy {
-                    let y = map_point(p, &x);
-                    let g = stokeslet(xi - y) * (window((xi - y).norm() / radius) * p.weight);
-                    for (wc, b) in w.iter_mut().zip(p.bary) {
-                        *wc += g * b;
-                    }
-                }
-                verts
-            }
-            None => {
-                integrate_face(xi, surf, f, radius, refine, &mut w);
-                face
-            }
-        };
         let af = surf.geometry.face_areas[f];
+        let (verts, w) = if face.contains(&i) {
+            duffy_face(surf, i, f, duffy, |y| window((xi - y).norm() / radius))
+        } else {
+            let mut w = [Matrix3::zeros(); 3];
+            integrate_face(xi, surf, f, Some(radius), refine, &mut w);
+            (face, w)
+        };
         for (v, wv) in verts.iter().zip(&w) {
             sums[slot(*v)] += wv * (af / surf.geometry.vertex_areas[*v]);
         }

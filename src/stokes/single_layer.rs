@@ -10,7 +10,7 @@ use super::far;
 use super::far::Hierarchy;
 use super::kernel::{stokeslet_sum, Soa};
 use super::mixed::stokeslet_sum_mixed;
-use super::near_singular::{near_blocks, FaceBounds, Subdivision};
+use super::near_singular::{near_blocks, Cut, FaceBounds, Subdivision};
 use super::surface::coupling_source_of;
 use super::{CouplingPoints, QuadratureOptions, SelfQuadrature, SumPrecision, SurfaceRef};
 use crate::mesh::geometry::hat_centroids;
@@ -152,14 +152,16 @@ impl<'q> SingleLayer<'q> {
         let refine = Subdivision::of(options);
         let mut cross_blocks: Blocks = vec![Vec::new(); all_pos.len()];
         let mut near_pairs = 0;
-        let (reach_edges, windowed) = options.cross_reach();
-        if reach_edges > 0.0 && surfaces.len() > 1 {
+        if surfaces.len() > 1 {
             for (s, surf) in surfaces.iter().enumerate() {
                 for (t, other) in surfaces.iter().enumerate() {
                     if s == t {
                         continue;
                     }
-                    let reach = reach_edges * other.geometry.mean_edge.max(surf.geometry.mean_edge);
+                    let edge = other.geometry.mean_edge.max(surf.geometry.mean_edge);
+                    let Some(cut) = Cut::between_membranes(options, edge) else {
+                        continue;
+                    };
                     let bounds = FaceBounds::new(other);
                     let point_sources = source_of(t);
                     let results: Vec<(Vec<Block>, usize)> = (0..surf.positions.len())
@@ -170,9 +172,8 @@ impl<'q> SingleLayer<'q> {
                                 other,
                                 point_sources,
                                 &bounds,
-                                reach,
+                                cut,
                                 refine,
-                                windowed,
                             )
                         })
                         .collect();
